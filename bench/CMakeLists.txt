@@ -5,5 +5,5 @@ foreach(src ${_benches})
   add_executable(bench_${name} ${src})
   target_compile_definitions(bench_${name} PRIVATE CSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(bench_${name} PRIVATE benchmark::benchmark csc_config csc_model csc_design csc_control
-    csc_transport csc_device csc_runtime csc_transport_fastdds csc_msgs_fastdds)
+    csc_transport csc_device csc_runtime csc_transport_fastdds csc_transport_cyclonedds csc_msgs_fastdds)
 endforeach()

@@ -9,5 +9,5 @@ target_compile_options(csc_runtime PRIVATE ${CSC_WARNINGS})
 
 # Node processes: the real-time loop on a DDS transport.
 add_library(csc_node STATIC node_process.cpp network_transport.cpp)
-target_link_libraries(csc_node PUBLIC csc_runtime csc_transport_fastdds spdlog::spdlog fmt::fmt CLI11::CLI11)
+target_link_libraries(csc_node PUBLIC csc_runtime csc_transport_fastdds csc_transport_cyclonedds spdlog::spdlog fmt::fmt CLI11::CLI11)
 target_compile_options(csc_node PRIVATE ${CSC_WARNINGS})

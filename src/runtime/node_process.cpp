@@ -152,7 +152,7 @@ int run_node(const NodeOptions& opt) {
 
   try {
     std::filesystem::create_directories(out_dir);
-    auto transport = make_network_transport(trial->network, "csc-" + trial->id + "-" + node->name);
+    auto transport = make_network_transport(node->network, "csc-" + trial->id + "-" + node->name);
     log->info("trial {} ({}), fingerprint {}, {}", trial->id, trial->arch->name(), fingerprint_hex(trial->fingerprint),
               transport->describe());
     NodeRuntime rt(node->spec, *node->device, *node->law, *transport);

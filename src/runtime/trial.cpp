@@ -49,16 +49,19 @@ void check_identifier(const config::Section& s, const std::string& key, const st
       s.fail(key, "expected letters, digits, '_' or '-', got \"" + v + "\"");
 }
 
-transport::NetworkSettings read_network(const config::Section& n, const std::string& trial_id) {
-  transport::NetworkSettings ns;
-  ns.backend = n.choice_or("backend", "fastdds", {"fastdds", "inprocess"},
-                           {"DDS implementation of this trial's nodes (inprocess: csc-sim only)"});
-  ns.domain = static_cast<int>(n.integer_or("domain", 0, {"", 0, 232, false, "DDS domain id"}));
-  ns.partition = n.text_or("partition", "csc-" + trial_id, {"DDS partition isolating this trial's traffic"});
-  ns.interfaces = n.texts_or("interfaces", {"127.0.0.1"},
+// `network:` at the top, and again under a node to override it for that node (a node on
+// another host lists its own interfaces and peers; nodes of one trial may use different DDS
+// implementations, which interoperate on the same topics). Unset keys keep `base`.
+transport::NetworkSettings read_network(const config::Section& n, const transport::NetworkSettings& base) {
+  transport::NetworkSettings ns = base;
+  ns.backend = n.choice_or("backend", base.backend, {"fastdds", "cyclonedds", "inprocess"},
+                           {"DDS implementation (fastdds, cyclonedds; inprocess: csc-sim only)"});
+  ns.domain = static_cast<int>(n.integer_or("domain", base.domain, {"", 0, 232, false, "DDS domain id"}));
+  ns.partition = n.text_or("partition", base.partition, {"DDS partition isolating this trial's traffic"});
+  ns.interfaces = n.texts_or("interfaces", base.interfaces,
                              {"addresses DDS may use; default loopback only (discovery included)"});
-  ns.peers = n.texts_or("peers", {}, {"unicast discovery peers (addresses); loopback is always a peer"});
-  ns.shared_memory = n.boolean_or("shared_memory", false, {"Fast DDS shared-memory transport (same host only)"});
+  ns.peers = n.texts_or("peers", base.peers, {"unicast discovery peers (addresses); loopback is always a peer"});
+  ns.shared_memory = n.boolean_or("shared_memory", base.shared_memory, {"Fast DDS shared-memory transport (same host only)"});
   if (ns.interfaces.empty()) n.fail("interfaces", "expected at least one address");
   return ns;
 }
@@ -137,8 +140,17 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
                                   " 1/s); set safety.allow_unstable_design: true to run it anyway");
 
   // network:, runtime:, output:
-  if (auto n = top.optional_section("network", {"DDS settings"})) t->network = read_network(*n, t->id);
-  else t->network.partition = "csc-" + t->id;
+  {
+    transport::NetworkSettings defaults;
+    defaults.backend = "fastdds";
+    defaults.domain = 0;
+    defaults.partition = "csc-" + t->id;
+    defaults.interfaces = {"127.0.0.1"};
+    defaults.peers = {};
+    defaults.shared_memory = false;
+    if (auto n = top.optional_section("network", {"DDS settings of every node"})) t->network = read_network(*n, defaults);
+    else t->network = defaults;
+  }
   if (auto r = top.optional_section("runtime", {"real-time settings of the node loops"})) {
     t->realtime.lock_memory = r->boolean_or("lock_memory", true, {"mlockall the node processes"});
     t->realtime.sched_fifo = r->boolean_or("sched_fifo", true, {"SCHED_FIFO loop threads (fallback with a warning)"});
@@ -172,6 +184,10 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     ctx.nominal = t->arch->nominal_model(r.node());
     n.device = device::DeviceRegistry::global().create(ns.section("device", {"the node's device (registry type)"}), ctx);
     n.law = t->arch->make_law(r.node(), ns);
+    if (auto nn = ns.optional_section("network", {"this node's DDS settings (override the trial's network:)"}))
+      n.network = read_network(*nn, t->network);
+    else
+      n.network = t->network;
     n.spec.name = n.name;
     n.spec.role = r.role;
     n.spec.index = index++;

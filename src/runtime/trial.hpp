@@ -27,6 +27,7 @@ struct TrialNode {
   std::unique_ptr<device::Device> device;
   std::unique_ptr<control::NodeLaw> law;
   NodeSpec spec;      ///< ports (with delays), safety, fingerprint; incarnation set at start
+  transport::NetworkSettings network;  ///< the trial's network: with this node's overrides
 };
 
 struct Trial {

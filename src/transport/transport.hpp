@@ -123,7 +123,7 @@ class Transport {
 
 /// Network settings of one node (the `network:` section of a trial file).
 struct NetworkSettings {
-  std::string backend = "fastdds";           ///< "fastdds" (later: "cyclonedds")
+  std::string backend = "fastdds";           ///< "fastdds" or "cyclonedds" ("inprocess": csc-sim)
   int domain = 0;                            ///< DDS domain id
   std::string partition;                     ///< DDS partition (one per trial)
   std::vector<std::string> interfaces{"127.0.0.1"};  ///< allowed interface addresses

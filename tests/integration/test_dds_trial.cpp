@@ -10,6 +10,8 @@
 #include <fcntl.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "runtime/recording.hpp"
 #include "support/packet_counter.hpp"
@@ -294,4 +296,40 @@ TEST(DdsTrial, TheLeftoverCheckSeesAProcessThisRunStarted) {
   test::kill_our_csc_processes();
   waitpid(pid, nullptr, 0);
   EXPECT_TRUE(test::our_csc_processes().empty());
+}
+
+// The same trial with the slave on Cyclone DDS and the others on Fast DDS (network: per node):
+// the two stacks interoperate on the same types and topics, and the result is csc-sim's. That
+// the peers really are the other vendor is asserted from discovery data in test_dds_cyclone
+// (MixedVendors); here each node's log names the stack it runs.
+TEST(DdsTrial, SlaveOnCycloneDdsOthersOnFastDdsMatchTheOfflineSimulation) {
+  Leftovers guard;
+  test::TempDir dir("dds-mixed");
+  const Isolation iso(6);
+  const auto sets = cat(with_delay_02(iso.sets()),
+                        {"--set", "trial.duration_s=8", "--set", "nodes.slave.network.backend=cyclonedds"});
+  const auto launch = test::run(cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, sets), 120s,
+                                dir / "launch.out");
+  std::printf("%s\n", launch.output.c_str());
+  ASSERT_FALSE(launch.timed_out);
+  ASSERT_EQ(launch.exit_code, 0) << launch.output;
+  guard.expect_none();
+  const auto log_of = [&](const char* n) {
+    std::ifstream f(dir / (std::string("dds/") + n + ".log"));
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  };
+  EXPECT_NE(log_of("slave").find("cyclonedds domain="), std::string::npos) << log_of("slave");
+  EXPECT_NE(log_of("master").find("fastdds domain="), std::string::npos) << log_of("master");
+
+  const auto sim = test::run(cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const auto dds_slave = runtime::read_recording(dir / "dds/slave.csv");
+  const auto sim_slave = runtime::read_recording(dir / "sim/slave.csv");
+  const double final_sim = std::abs(sim_slave.final_mean("x_s1", 1.0));
+  ASSERT_GT(final_sim, 0.01);
+  double worst = 0;
+  for (double t = 0.0; t <= 7.9; t += 0.01)
+    worst = std::max(worst, std::abs(dds_slave.at("x_s1", t) - sim_slave.at("x_s1", t)));
+  std::printf("mixed vendors: x_s1 largest deviation from csc-sim %.3f %% of the final value\n", 100 * worst / final_sim);
+  EXPECT_LE(worst, 0.02 * final_sim);
 }

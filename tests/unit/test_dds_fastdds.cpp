@@ -180,7 +180,9 @@ Sample make_sample(std::uint64_t k, std::uint16_t n, std::uint16_t n_extra) {
   s.h.source = 0xFFFFFFF0u + static_cast<std::uint32_t>(k % 8);
   s.n = n;
   s.n_extra = n_extra;
-  for (std::size_t i = 0; i < std::size_t{n} + n_extra; ++i)
+  // Only the values that fit are written: a sample claiming more (to test refusals) must not
+  // write past the array.
+  for (std::size_t i = 0; i < std::min<std::size_t>(std::size_t{n} + n_extra, kMaxValues); ++i)
     s.v[i] = static_cast<double>(k) * 100.0 + static_cast<double>(i) + 0.25 - (i % 2 ? 1e9 : 0.0);
   return s;
 }
