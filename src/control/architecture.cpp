@@ -4,43 +4,18 @@
 
 // Every architecture lives in control/architectures/<name>.{hpp,cpp} and declares
 //   std::unique_ptr<Architecture> make_<name>_architecture();
-// The list below picks up those present in the tree (CMake compiles every .cpp there).
-#if __has_include("control/architectures/sc_standard.hpp")
+// A new one adds its header here and its entry to the table below (CMake compiles every
+// .cpp there). The list is explicit, not __has_include: compiler caches don't notice a
+// header that appears after a cached compile.
 #include "control/architectures/sc_standard.hpp"
-#define CSC_HAVE_SC_STANDARD 1
-#endif
-#if __has_include("control/architectures/sc_eso.hpp")
 #include "control/architectures/sc_eso.hpp"
-#define CSC_HAVE_SC_ESO 1
-#endif
-#if __has_include("control/architectures/sc_fuzzy_ndob.hpp")
 #include "control/architectures/sc_fuzzy_ndob.hpp"
-#define CSC_HAVE_SC_FUZZY_NDOB 1
-#endif
-#if __has_include("control/architectures/csc_nonlinear.hpp")
 #include "control/architectures/csc_nonlinear.hpp"
-#define CSC_HAVE_CSC_NONLINEAR 1
-#endif
-#if __has_include("control/architectures/csc_mdof.hpp")
 #include "control/architectures/csc_mdof.hpp"
-#define CSC_HAVE_CSC_MDOF 1
-#endif
-#if __has_include("control/architectures/csc_dob.hpp")
 #include "control/architectures/csc_dob.hpp"
-#define CSC_HAVE_CSC_DOB 1
-#endif
-#if __has_include("control/architectures/efc.hpp")
 #include "control/architectures/efc.hpp"
-#define CSC_HAVE_EFC 1
-#endif
-#if __has_include("control/architectures/efc_pd.hpp")
 #include "control/architectures/efc_pd.hpp"
-#define CSC_HAVE_EFC_PD 1
-#endif
-#if __has_include("control/architectures/rbfnn.hpp")
 #include "control/architectures/rbfnn.hpp"
-#define CSC_HAVE_RBFNN 1
-#endif
 
 namespace csc::control {
 
@@ -55,33 +30,15 @@ std::unique_ptr<Architecture> make_csc_bilateral() { return std::make_unique<Csc
 const std::vector<Entry>& entries() {
   static const std::vector<Entry> e = {
       {"csc_bilateral", make_csc_bilateral},
-#ifdef CSC_HAVE_SC_STANDARD
       {"sc_standard", make_sc_standard_architecture},
-#endif
-#ifdef CSC_HAVE_SC_ESO
       {"sc_eso", make_sc_eso_architecture},
-#endif
-#ifdef CSC_HAVE_SC_FUZZY_NDOB
       {"sc_fuzzy_ndob", make_sc_fuzzy_ndob_architecture},
-#endif
-#ifdef CSC_HAVE_CSC_NONLINEAR
       {"csc_nonlinear", make_csc_nonlinear_architecture},
-#endif
-#ifdef CSC_HAVE_CSC_MDOF
       {"csc_mdof", make_csc_mdof_architecture},
-#endif
-#ifdef CSC_HAVE_CSC_DOB
       {"csc_dob", make_csc_dob_architecture},
-#endif
-#ifdef CSC_HAVE_EFC
       {"efc", make_efc_architecture},
-#endif
-#ifdef CSC_HAVE_EFC_PD
       {"efc_pd", make_efc_pd_architecture},
-#endif
-#ifdef CSC_HAVE_RBFNN
       {"rbfnn", make_rbfnn_architecture},
-#endif
   };
   return e;
 }
@@ -91,6 +48,31 @@ std::unique_ptr<Architecture> make_architecture(const std::string& name) {
   for (const auto& e : entries())
     if (name == e.name) return e.make();
   return nullptr;
+}
+
+std::vector<RoleTemplate> three_channel_roles(const std::string& topic_prefix, int width) {
+  using K = transport::StreamKind;
+  const std::string mc = topic_prefix + "master_composite", mf = topic_prefix + "master_force",
+                    sc = topic_prefix + "slave_composite";
+  return {
+      {"operator",
+       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", width, true}},
+       {{"operator_force", "csc_operator_force", K::Force, "", width, true}}},
+      {"master",
+       {{"operator_force", "csc_operator_force", K::Force, "operator", width, true},
+        {"slave_composite", sc, K::Composite, "slave", width, true}},
+       {{"master_composite", mc, K::Composite, "", width, true},
+        {"master_force", mf, K::Force, "", width, true},
+        {"reflected_force", "csc_master_reflected_force", K::Force, "", width, true}}},
+      {"slave",
+       {{"master_composite", mc, K::Composite, "master", width, true},
+        {"master_force", mf, K::Force, "master", width, true}},
+       {{"slave_composite", sc, K::Composite, "", width, true}}},
+  };
+}
+
+LinkDelays bilateral_links(double T_s) {
+  return {{"master_to_slave", T_s}, {"slave_to_master", T_s}, {"operator_to_master", 0.0}, {"master_to_operator", 0.0}};
 }
 
 std::vector<std::string> architecture_names() {

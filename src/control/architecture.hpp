@@ -46,6 +46,13 @@ struct Quantity {
   std::string unit;
 };
 
+/// The nodes of every three-channel bilateral composite architecture (Ch 6, 7, 8, 9): the
+/// master sends its composite and the operator's force to the slave, the slave its composite
+/// back, and the master reflects a force to the operator. `topic_prefix` names the
+/// master–slave topics (e.g. "csc_" → csc_master_composite); the operator's topics are shared by
+/// every architecture. `width`: values per sample (joints).
+std::vector<RoleTemplate> three_channel_roles(const std::string& topic_prefix, int width = 1);
+
 /// What `csc-design` prints for an architecture.
 struct DesignReport {
   std::string architecture;
@@ -73,6 +80,10 @@ struct DesignReport {
 
 /// Constant delays of the links, by link name ("master_to_slave", …), s.
 using LinkDelays = std::map<std::string, double>;
+
+/// The thesis' bilateral links: master↔slave delayed by T_s both ways; the operator sits at the
+/// master, so its links default to no injected delay.
+LinkDelays bilateral_links(double T_s);
 
 class Architecture {
  public:

@@ -71,29 +71,11 @@ void CscBilateralArchitecture::solve() {
 }
 
 std::vector<RoleTemplate> CscBilateralArchitecture::roles() const {
-  using K = transport::StreamKind;
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", 1, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", 1, true},
-        {"slave_composite", "csc_slave_composite", K::Composite, "slave", 1, true}},
-       {{"master_composite", "csc_master_composite", K::Composite, "", 1, true},
-        {"master_force", "csc_master_force", K::Force, "", 1, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", 1, true}}},
-      {"slave",
-       {{"master_composite", "csc_master_composite", K::Composite, "master", 1, true},
-        {"master_force", "csc_master_force", K::Force, "master", 1, true}},
-       {{"slave_composite", "csc_slave_composite", K::Composite, "", 1, true}}},
-  };
+  return three_channel_roles("csc_");
 }
 
 LinkDelays CscBilateralArchitecture::default_links() const {
-  // The thesis delays the master–slave channel both ways by T; the operator sits at the
-  // master, so its links default to no injected delay.
-  return {{"master_to_slave", params_.T}, {"slave_to_master", params_.T}, {"operator_to_master", 0.0},
-          {"master_to_operator", 0.0}};
+  return bilateral_links(params_.T);
 }
 
 DesignReport CscBilateralArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {

@@ -1,9 +1,9 @@
 #include "device/registry.hpp"
 
-#if __has_include("device/sims/two_link_arm_sim.hpp")
+// Simulated devices beyond the built-in ones live in device/sims/<name>.{hpp,cpp} and
+// declare register_<name>(DeviceRegistry&); each adds its header and its call below.
+#include "device/sims/constant_force_nd.hpp"
 #include "device/sims/two_link_arm_sim.hpp"
-#define CSC_HAVE_TWO_LINK_ARM_SIM 1
-#endif
 
 #include <stdexcept>
 
@@ -77,9 +77,8 @@ void register_builtin_devices(DeviceRegistry& r) {
   r.add("pendulum_sim", make_pendulum_sim,
         "single link / pendulum J θ'' + b θ' + m g l sin θ = u − F_e (Eq 7.1, 4.13-4.15), optional disturbance");
   // Devices in device/sims/<type>.{hpp,cpp} declare `void register_<type>(DeviceRegistry&)`.
-#ifdef CSC_HAVE_TWO_LINK_ARM_SIM
   register_two_link_arm_sim(r);
-#endif
+  register_constant_force_nd(r);
 }
 
 }  // namespace csc::device

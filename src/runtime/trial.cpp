@@ -141,15 +141,10 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
 
   // network:, runtime:, output:
   {
-    transport::NetworkSettings defaults;
-    defaults.backend = "fastdds";
-    defaults.domain = 0;
-    defaults.partition = "csc-" + t->id;
-    defaults.interfaces = {"127.0.0.1"};
-    defaults.peers = {};
-    defaults.shared_memory = false;
-    if (auto n = top.optional_section("network", {"DDS settings of every node"})) t->network = read_network(*n, defaults);
-    else t->network = defaults;
+    transport::NetworkSettings base;  // NetworkSettings' defaults: Fast DDS, domain 0, loopback only
+    base.partition = "csc-" + t->id;
+    if (auto n = top.optional_section("network", {"DDS settings of every node"})) t->network = read_network(*n, base);
+    else t->network = base;
   }
   if (auto r = top.optional_section("runtime", {"real-time settings of the node loops"})) {
     t->realtime.lock_memory = r->boolean_or("lock_memory", true, {"mlockall the node processes"});

@@ -41,7 +41,17 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
     }
     try {
       const Recording r = read_recording(path);
-      for (const char* h : headline) out += pad(r.column(h) >= 0 ? num(r.final_mean(h, window_s)) : "", 11);
+      for (const char* h : headline) {
+        // One value, or one per joint (x_s1_j1/x_s1_j2/... of multi-DOF architectures).
+        std::string v;
+        if (r.column(h) >= 0) {
+          v = num(r.final_mean(h, window_s));
+        } else {
+          for (int j = 1; r.column(std::string(h) + "_j" + std::to_string(j)) >= 0; ++j)
+            v += (j > 1 ? "/" : "") + num(r.final_mean(std::string(h) + "_j" + std::to_string(j), window_s));
+        }
+        out += pad(v, 11) + (v.size() >= 11 ? " " : "");
+      }
     } catch (const std::exception& e) {
       out += std::string("(unreadable: ") + e.what() + ")";
     }

@@ -4,3 +4,9 @@ target_link_libraries(test_dds_trial PRIVATE csc_test_deps)
 add_dependencies(test_dds_trial csc-launch csc-master csc-slave csc-operator csc-sim csc-design)
 gtest_discover_tests(test_dds_trial DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
+
+add_executable(test_dds_architectures test_dds_architectures.cpp)
+target_link_libraries(test_dds_architectures PRIVATE csc_test_deps)
+add_dependencies(test_dds_architectures csc-launch csc-master csc-slave csc-operator csc-sim)
+gtest_discover_tests(test_dds_architectures DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)

@@ -14,6 +14,7 @@
 #include <iterator>
 
 #include "runtime/recording.hpp"
+#include "support/dds_trial.hpp"
 #include "support/packet_counter.hpp"
 #include "support/process.hpp"
 #include "support/reference.hpp"
@@ -27,19 +28,7 @@ const std::string kTrial = test::source_path("config/ch6_omni.yaml");
 
 std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
 
-// A domain and partition no other test run uses at the same time.
-struct Isolation {
-  int domain;
-  std::string partition;
-  explicit Isolation(int salt) {
-    domain = 20 + static_cast<int>((getpid() + salt) % 60);
-    partition = "it-" + std::to_string(getpid()) + "-" + std::to_string(salt);
-  }
-  std::vector<std::string> sets() const {
-    return {"--set", "network.domain=" + std::to_string(domain), "--set", "network.partition=" + partition};
-  }
-};
-
+// The Ch 6 trial with T = 0.2 s designed and injected both ways.
 std::vector<std::string> with_delay_02(std::vector<std::string> a) {
   for (const char* s : {"design.T_s=0.2", "links.master_to_slave.delay.T_s=0.2", "links.slave_to_master.delay.T_s=0.2"}) {
     a.push_back("--set");
@@ -47,38 +36,6 @@ std::vector<std::string> with_delay_02(std::vector<std::string> a) {
   }
   return a;
 }
-
-std::vector<std::string> cat(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
-
-// Whatever happens, no csc process, Fast DDS shared-memory file or namespace survives.
-class Leftovers {
- public:
-  Leftovers() : shm_(test::fastdds_shm_files()) {}
-  ~Leftovers() {
-    test::kill_our_csc_processes();
-    for (const auto& f : test::fastdds_shm_files())
-      if (!shm_.count(f)) std::filesystem::remove("/dev/shm/" + f);
-  }
-  void expect_none(int wait_ms = 3000) const {
-    std::vector<pid_t> left;
-    for (int i = 0; i < wait_ms / 100; ++i) {
-      left = test::our_csc_processes();
-      if (left.empty()) break;
-      std::this_thread::sleep_for(100ms);
-    }
-    EXPECT_TRUE(left.empty()) << left.size() << " csc processes left behind";
-    std::vector<std::string> files;
-    for (const auto& f : test::fastdds_shm_files())
-      if (!shm_.count(f)) files.push_back(f);
-    EXPECT_TRUE(files.empty()) << files.size() << " new Fast DDS files in /dev/shm, first: " << (files.empty() ? "" : files[0]);
-  }
-
- private:
-  std::set<std::string> shm_;
-};
 
 double median(std::vector<double> v) {
   if (v.empty()) return std::nan("");
@@ -89,17 +46,17 @@ double median(std::vector<double> v) {
 }  // namespace
 
 TEST(DdsTrial, ThreeProcessesOverFastDdsMatchTheOfflineSimulation) {
-  Leftovers guard;
+  test::Leftovers guard;
   test::TempDir dir("dds-trial");
-  const Isolation iso(1);
-  const auto sets = cat(with_delay_02(iso.sets()), {"--set", "trial.duration_s=12"});
+  const test::Isolation iso(1);
+  const auto sets = test::cat(with_delay_02(iso.sets()), {"--set", "trial.duration_s=12"});
 
   test::RtpsPacketCounter on_lo("lo", iso.domain);
   std::vector<std::unique_ptr<test::RtpsPacketCounter>> elsewhere;
   for (const auto& i : test::RtpsPacketCounter::other_interfaces())
     elsewhere.push_back(std::make_unique<test::RtpsPacketCounter>(i, iso.domain));
 
-  const auto launch = test::run(cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, sets), 150s,
+  const auto launch = test::run(test::cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, sets), 150s,
                                 dir / "launch.out");
   std::printf("%s\n", launch.output.c_str());
   ASSERT_FALSE(launch.timed_out);
@@ -117,7 +74,7 @@ TEST(DdsTrial, ThreeProcessesOverFastDdsMatchTheOfflineSimulation) {
   for (const auto& c : elsewhere) std::printf(", %s %llu", c->interface_name().c_str(), static_cast<unsigned long long>(c->count()));
   std::printf("\n");
 
-  const auto sim = test::run(cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+  const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
 
   // (a) x_s1 within 2 % of its final value of the offline simulation, along the whole run.
@@ -164,11 +121,11 @@ TEST(DdsTrial, ThreeProcessesOverFastDdsMatchTheOfflineSimulation) {
 }
 
 TEST(DdsTrial, CtrlCStopsEveryNodeWithRecordingsFlushed) {
-  Leftovers guard;
+  test::Leftovers guard;
   test::TempDir dir("dds-sigint");
-  const Isolation iso(2);
+  const test::Isolation iso(2);
   // Start the launcher, interrupt it after the loops have run for a while.
-  const pid_t pid = test::spawn_tagged(cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, iso.sets()),
+  const pid_t pid = test::spawn_tagged(test::cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, iso.sets()),
                                        dir / "launch.out");
   // Wait until the slave has recorded for 2 s (bounded: 60 s).
   bool running = false;
@@ -198,11 +155,11 @@ TEST(DdsTrial, CtrlCStopsEveryNodeWithRecordingsFlushed) {
 }
 
 TEST(DdsTrial, KilledSlaveMakesTheMasterRampToZeroAndReportIt) {
-  Leftovers guard;
+  test::Leftovers guard;
   test::TempDir dir("dds-kill");
-  const Isolation iso(3);
+  const test::Isolation iso(3);
   const pid_t pid = test::spawn_tagged(
-      cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live", "--set", "trial.duration_s=8"}, iso.sets()),
+      test::cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live", "--set", "trial.duration_s=8"}, iso.sets()),
       dir / "launch.out");
   // Kill the slave (SIGKILL: no chance to say goodbye) once the trial has run 3 s.
   pid_t slave = -1;
@@ -258,14 +215,14 @@ TEST(DdsTrial, KilledSlaveMakesTheMasterRampToZeroAndReportIt) {
 }
 
 TEST(DdsTrial, NodesWithDifferentParametersRefuseToPair) {
-  Leftovers guard;
+  test::Leftovers guard;
   test::TempDir dir("dds-fp");
-  const Isolation iso(4);
-  const auto common = cat(iso.sets(), {"--set", "runtime.ready_timeout_s=15", "--output", dir.path()});
+  const test::Isolation iso(4);
+  const auto common = test::cat(iso.sets(), {"--set", "runtime.ready_timeout_s=15", "--output", dir.path()});
   // Two node processes by hand: the slave was given another pole.
   std::vector<pid_t> kids;
-  std::vector<std::vector<std::string>> cmds = {cat({exe("csc-master"), kTrial}, common),
-                                                cat({exe("csc-slave"), kTrial, "--set", "design.q=7"}, common)};
+  std::vector<std::vector<std::string>> cmds = {test::cat({exe("csc-master"), kTrial}, common),
+                                                test::cat({exe("csc-slave"), kTrial, "--set", "design.q=7"}, common)};
   std::vector<test::ProcessResult> res(2);
   std::vector<std::thread> th;
   for (std::size_t i = 0; i < 2; ++i)
@@ -283,9 +240,9 @@ TEST(DdsTrial, TheLeftoverCheckSeesAProcessThisRunStarted) {
   // Positive control for the cleanup checks above: a lone master (waiting for peers that
   // never come) is found as ours, and is gone after the kill.
   test::TempDir dir("dds-left");
-  const Isolation iso(5);
+  const test::Isolation iso(5);
   const pid_t pid = test::spawn_tagged(
-      cat({exe("csc-master"), kTrial, "--output", dir.path(), "--set", "runtime.ready_timeout_s=30"}, iso.sets()),
+      test::cat({exe("csc-master"), kTrial, "--output", dir.path(), "--set", "runtime.ready_timeout_s=30"}, iso.sets()),
       dir / "master.out");
   bool seen = false;
   for (int i = 0; i < 50 && !seen; ++i) {
@@ -303,12 +260,12 @@ TEST(DdsTrial, TheLeftoverCheckSeesAProcessThisRunStarted) {
 // the peers really are the other vendor is asserted from discovery data in test_dds_cyclone
 // (MixedVendors); here each node's log names the stack it runs.
 TEST(DdsTrial, SlaveOnCycloneDdsOthersOnFastDdsMatchTheOfflineSimulation) {
-  Leftovers guard;
+  test::Leftovers guard;
   test::TempDir dir("dds-mixed");
-  const Isolation iso(6);
-  const auto sets = cat(with_delay_02(iso.sets()),
+  const test::Isolation iso(6);
+  const auto sets = test::cat(with_delay_02(iso.sets()),
                         {"--set", "trial.duration_s=8", "--set", "nodes.slave.network.backend=cyclonedds"});
-  const auto launch = test::run(cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, sets), 120s,
+  const auto launch = test::run(test::cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, sets), 120s,
                                 dir / "launch.out");
   std::printf("%s\n", launch.output.c_str());
   ASSERT_FALSE(launch.timed_out);
@@ -321,7 +278,7 @@ TEST(DdsTrial, SlaveOnCycloneDdsOthersOnFastDdsMatchTheOfflineSimulation) {
   EXPECT_NE(log_of("slave").find("cyclonedds domain="), std::string::npos) << log_of("slave");
   EXPECT_NE(log_of("master").find("fastdds domain="), std::string::npos) << log_of("master");
 
-  const auto sim = test::run(cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+  const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
   const auto dds_slave = runtime::read_recording(dir / "dds/slave.csv");
   const auto sim_slave = runtime::read_recording(dir / "sim/slave.csv");
@@ -332,4 +289,65 @@ TEST(DdsTrial, SlaveOnCycloneDdsOthersOnFastDdsMatchTheOfflineSimulation) {
     worst = std::max(worst, std::abs(dds_slave.at("x_s1", t) - sim_slave.at("x_s1", t)));
   std::printf("mixed vendors: x_s1 largest deviation from csc-sim %.3f %% of the final value\n", 100 * worst / final_sim);
   EXPECT_LE(worst, 0.02 * final_sim);
+}
+
+namespace {
+// Two trials (ids iso_a, iso_b) at once on one DDS domain; returns, per trial, the samples its
+// nodes rejected for carrying another trial's fingerprint, and the launchers' exit codes.
+struct TwoTrials {
+  std::uint64_t foreign[2] = {0, 0};
+  int exit_code[2] = {-1, -1};
+};
+TwoTrials run_two_trials(const test::TempDir& dir, int domain, const std::string& partition_a,
+                         const std::string& partition_b) {
+  TwoTrials out;
+  const std::string ids[2] = {"iso_a", "iso_b"};
+  const std::string parts[2] = {partition_a, partition_b};
+  pid_t pids[2];
+  for (int k = 0; k < 2; ++k)
+    pids[k] = test::spawn_tagged({exe("csc-launch"), kTrial, "--output", dir / ids[k], "--no-live", "--set",
+                                  "trial.id=" + ids[k], "--set", "trial.duration_s=5", "--set",
+                                  "network.domain=" + std::to_string(domain), "--set", "network.partition=" + parts[k]},
+                                 dir / (ids[k] + ".out"));
+  for (int k = 0; k < 2; ++k) {
+    out.exit_code[k] = test::wait_or_kill(pids[k], 90s);
+    for (const char* n : {"operator", "master", "slave"}) {
+      const auto path = dir / (ids[k] + "/" + n + ".summary.yaml");
+      if (!std::filesystem::exists(path)) continue;
+      for (const auto& in : YAML::LoadFile(path)["inputs"]) out.foreign[k] += in.second["rejected_fingerprint"].as<std::uint64_t>();
+    }
+  }
+  return out;
+}
+}  // namespace
+
+// Isolation: two trials on the same domain in different partitions never see each other's
+// samples. Positive control: in one partition they do see each other — their nodes meet
+// same-named peers of another trial and refuse to pair (exit 3), or reject the other trial's
+// samples by fingerprint — so the first half cannot pass for lack of traffic.
+TEST(DdsTrial, TwoTrialsOnOneDomainAreIsolatedByPartition) {
+  test::Leftovers guard;
+  const test::Isolation iso(7);
+  {
+    test::TempDir dir("dds-iso");
+    const auto r = run_two_trials(dir, iso.domain, iso.partition + "-a", iso.partition + "-b");
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_EQ(r.exit_code[k], 0) << "trial " << k;
+      EXPECT_EQ(r.foreign[k], 0u) << "trial " << k << " received samples of the other trial";
+    }
+    std::printf("separate partitions: foreign samples %llu / %llu\n", static_cast<unsigned long long>(r.foreign[0]),
+                static_cast<unsigned long long>(r.foreign[1]));
+  }
+  guard.expect_none();
+  {
+    test::TempDir dir("dds-iso-off");
+    const auto r = run_two_trials(dir, iso.domain, iso.partition, iso.partition);
+    std::printf("one partition (isolation off): foreign samples %llu / %llu, exits %d / %d\n",
+                static_cast<unsigned long long>(r.foreign[0]), static_cast<unsigned long long>(r.foreign[1]),
+                r.exit_code[0], r.exit_code[1]);
+    const bool refused = r.exit_code[0] == 3 || r.exit_code[1] == 3;
+    EXPECT_TRUE(refused || r.foreign[0] + r.foreign[1] > 1000u)
+        << "with isolation off the trials should have seen each other";
+  }
+  guard.expect_none();
 }

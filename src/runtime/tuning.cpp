@@ -1,0 +1,652 @@
+#include "runtime/tuning.hpp"
+
+#include <nlopt.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <set>
+#include <stdexcept>
+
+#include "config/section.hpp"
+#include "config/value.hpp"
+#include "control/loop_analysis.hpp"
+#include "design/delay_system.hpp"
+#include "runtime/offline_sim.hpp"
+#include "runtime/trial.hpp"
+
+namespace csc::runtime {
+
+namespace {
+
+std::string g17(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+std::string g6(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+/// A YAML double-quoted string.
+std::string quote(const std::string& s) {
+  std::string q = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') {
+      q += '\\';
+      q += c;
+    } else if (c == '\n') {
+      q += "\\n";
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      q += ' ';
+    } else {
+      q += c;
+    }
+  }
+  return q + "\"";
+}
+
+constexpr const char* kAllowUnstable = "safety.allow_unstable_design=true";
+constexpr const char* kGainsPrefix = "design.gains.";
+
+bool starts_with(const std::string& s, const std::string& p) { return s.compare(0, p.size(), p) == 0; }
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+// ITAE of a run, Eq (6.51) / (9.30)
+
+namespace {
+
+int find_recording(const std::vector<Recording>& recs, const std::string& a, const std::string& b) {
+  for (std::size_t i = 0; i < recs.size(); ++i)
+    if (recs[i].column(a) >= 0 && recs[i].column(b) >= 0) return static_cast<int>(i);
+  return -1;
+}
+
+std::string recording_names(const std::vector<Recording>& recs) {
+  std::string s;
+  for (const auto& r : recs) s += (s.empty() ? "" : ", ") + (r.path.empty() ? std::string("(unnamed)") : r.path);
+  return s.empty() ? "none" : s;
+}
+
+}  // namespace
+
+ItaeParts itae_from_recordings(const std::vector<Recording>& recs, const ErrorColumns& c) {
+  const int im = find_recording(recs, c.x_master, c.f_master), is = find_recording(recs, c.x_slave, c.f_env);
+  if (im < 0)
+    throw std::runtime_error("no recording has the master's columns '" + c.x_master + "' and '" + c.f_master + "' (" +
+                             recording_names(recs) + ")");
+  if (is < 0)
+    throw std::runtime_error("no recording has the slave's columns '" + c.x_slave + "' and '" + c.f_env + "' (" +
+                             recording_names(recs) + ")");
+  return itae_parts(tracking_errors(recs[static_cast<std::size_t>(im)], recs[static_cast<std::size_t>(is)], c));
+}
+
+// ---------------------------------------------------------------------------------------
+// Parameters and algorithms
+
+TuneParam parse_tune_param(const std::string& spec) {
+  const config::Mark where{"--param " + spec, 0, 0};
+  const auto eq = spec.find('=');
+  if (eq == std::string::npos || eq == 0) throw config::ConfigError(where, "", "expected path.to.key=lower:upper");
+  TuneParam p;
+  p.path = spec.substr(0, eq);
+  const std::string range = spec.substr(eq + 1);
+  // The separator is the first ':' after the first character (a leading '-' belongs to lower).
+  const auto colon = range.find(':');
+  if (colon == std::string::npos)
+    throw config::ConfigError(where, p.path, "expected bounds lower:upper, got '" + range + "'");
+  const std::string lo = range.substr(0, colon), hi = range.substr(colon + 1);
+  if (!config::parse_finite_number(lo, p.lower))
+    throw config::ConfigError(where, p.path, "expected a finite lower bound, got '" + lo + "'");
+  if (!config::parse_finite_number(hi, p.upper))
+    throw config::ConfigError(where, p.path, "expected a finite upper bound, got '" + hi + "'");
+  if (!(p.lower < p.upper))
+    throw config::ConfigError(where, p.path, "expected lower < upper, got " + lo + ":" + hi);
+  return p;
+}
+
+TuneAlgorithm parse_tune_algorithm(const std::string& name) {
+  if (name == "sbplx") return TuneAlgorithm::Sbplx;
+  if (name == "cobyla") return TuneAlgorithm::Cobyla;
+  if (name == "crs2") return TuneAlgorithm::Crs2;
+  if (name == "isres") return TuneAlgorithm::Isres;
+  throw config::ConfigError({"--algorithm " + name, 0, 0}, "", "expected one of: sbplx, cobyla, crs2, isres");
+}
+
+const char* to_string(TuneAlgorithm a) noexcept {
+  switch (a) {
+    case TuneAlgorithm::Sbplx: return "sbplx";
+    case TuneAlgorithm::Cobyla: return "cobyla";
+    case TuneAlgorithm::Crs2: return "crs2";
+    case TuneAlgorithm::Isres: return "isres";
+  }
+  return "?";
+}
+
+const char* nlopt_name(TuneAlgorithm a) noexcept {
+  switch (a) {
+    case TuneAlgorithm::Sbplx: return "LN_SBPLX";
+    case TuneAlgorithm::Cobyla: return "LN_COBYLA";
+    case TuneAlgorithm::Crs2: return "GN_CRS2_LM";
+    case TuneAlgorithm::Isres: return "GN_ISRES";
+  }
+  return "?";
+}
+
+namespace {
+
+nlopt::algorithm to_nlopt(TuneAlgorithm a) {
+  switch (a) {
+    case TuneAlgorithm::Sbplx: return nlopt::LN_SBPLX;
+    case TuneAlgorithm::Cobyla: return nlopt::LN_COBYLA;
+    case TuneAlgorithm::Crs2: return nlopt::GN_CRS2_LM;
+    case TuneAlgorithm::Isres: return nlopt::GN_ISRES;
+  }
+  return nlopt::LN_SBPLX;
+}
+
+bool is_global(TuneAlgorithm a) { return a == TuneAlgorithm::Crs2 || a == TuneAlgorithm::Isres; }
+
+const char* describe(nlopt::result r) {
+  switch (r) {
+    case nlopt::SUCCESS: return "success";
+    case nlopt::STOPVAL_REACHED: return "objective below the stop value";
+    case nlopt::FTOL_REACHED: return "objective change below ftol_rel";
+    case nlopt::XTOL_REACHED: return "step below xtol (normalised)";
+    case nlopt::MAXEVAL_REACHED: return "evaluation budget used (max_evals)";
+    case nlopt::MAXTIME_REACHED: return "time limit";
+    default: return "stopped";
+  }
+}
+
+/// A private directory for the recordings of the evaluations, removed at the end.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& base) {
+    const std::filesystem::path root = base.empty() ? std::filesystem::temp_directory_path() : std::filesystem::path(base);
+    std::filesystem::create_directories(root);
+    std::string t = (root / "csc-tune-XXXXXX").string();
+    if (!mkdtemp(t.data())) throw std::runtime_error("cannot create a temporary directory under " + root.string());
+    path_ = t;
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+TuneEvaluation penalized(double objective, std::string reason) {
+  TuneEvaluation e;
+  e.objective = objective;
+  e.penalized = true;
+  e.reason = std::move(reason);
+  return e;
+}
+
+/// One evaluation into `dir`.
+TuneEvaluation evaluate_in(const std::string& path, std::vector<std::string> overrides, const TuneOptions& o,
+                           const std::string& dir, bool strict) {
+  overrides.push_back(kAllowUnstable);
+  std::unique_ptr<Trial> trial;
+  try {
+    trial = load_trial(path, overrides);
+  } catch (const config::ConfigError& e) {
+    if (strict) throw;
+    return penalized(2 * o.penalty, std::string("rejected by the loader: ") + e.what());
+  } catch (const std::exception& e) {
+    if (strict) throw;
+    return penalized(2 * o.penalty, std::string("no design: ") + e.what());
+  }
+  if (!(trial->duration_s > 0))
+    throw config::ConfigError({path, 0, 0}, "trial.duration_s", "tuning needs a positive duration (0 runs until stopped)");
+  const control::DesignReport& r = trial->report;
+  // The true delayed loop decides (Taylor-stable or not): unstable → penalty graded by the
+  // spectral abscissa a > 0, so that less unstable candidates look better. A marginal loop
+  // (a root on the axis, e.g. the common-mode integrator of PD-on-position-error schemes such
+  // as EFC-PD, Eq 9.28/9.29) is simulated: its ITAE judges it.
+  if (!r.delayed_roots.empty() &&
+      design::verdict(r.spectral_abscissa, control::kLoopVerdictTol) == design::Verdict::Unstable) {
+    const double a = std::max(0.0, r.spectral_abscissa);
+    return penalized(o.penalty * (1 + a / (1 + a)),
+                     "true delayed loop unstable (spectral abscissa " + g6(r.spectral_abscissa) + " 1/s)");
+  }
+  SimOptions so;
+  so.output_dir = dir;
+  const SimResult res = simulate(*trial, so);
+  if (!res.faults.empty()) {
+    std::string f;
+    for (const auto& s : res.faults) f += (f.empty() ? "" : "; ") + s;
+    return penalized(2 * o.penalty, "simulation ended in the safe state: " + f);
+  }
+  std::vector<Recording> recs;
+  for (const auto& p : res.recordings) recs.push_back(read_recording(p));
+  TuneEvaluation e;
+  try {
+    e.itae = itae_from_recordings(recs, o.columns);
+  } catch (const std::invalid_argument& ex) {  // non-finite samples: the run diverged
+    return penalized(2 * o.penalty, std::string("simulation diverged: ") + ex.what());
+  }
+  e.objective = e.itae.total();
+  if (!std::isfinite(e.objective)) return penalized(2 * o.penalty, "simulation diverged: ITAE not finite");
+  return e;
+}
+
+/// The value at a dotted path ("a.b.0.c", list items by index), or nullptr.
+const config::Value* find_path(const config::Value& root, const std::string& path) {
+  const config::Value* cur = &root;
+  std::size_t start = 0;
+  while (true) {
+    const auto dot = path.find('.', start);
+    const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) return nullptr;
+    if (cur->is_sequence()) {
+      char* end = nullptr;
+      const long idx = std::strtol(part.c_str(), &end, 10);
+      if (*end != '\0' || idx < 0 || static_cast<std::size_t>(idx) >= cur->items.size()) return nullptr;
+      cur = &cur->items[static_cast<std::size_t>(idx)];
+    } else if (cur->is_map()) {
+      const config::Value::Entry* e = cur->find(part);
+      if (!e) return nullptr;
+      cur = &e->value;
+    } else {
+      return nullptr;
+    }
+    if (dot == std::string::npos) return cur;
+    start = dot + 1;
+  }
+}
+
+/// "a.b.0.c" → "a.b[].c" (the schema's spelling of list items).
+std::string schema_key(const std::string& path) {
+  std::string out;
+  std::size_t start = 0;
+  while (true) {
+    const auto dot = path.find('.', start);
+    const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    const bool index = !part.empty() && std::all_of(part.begin(), part.end(), [](char c) { return c >= '0' && c <= '9'; });
+    if (index) out += "[]";
+    else out += (out.empty() ? "" : ".") + part;
+    if (dot == std::string::npos) return out;
+    start = dot + 1;
+  }
+}
+
+/// Keys present in the map holding `path`'s last component (for error messages).
+std::string sibling_keys(const config::Value& root, const std::string& path) {
+  const auto dot = path.rfind('.');
+  const config::Value* parent = dot == std::string::npos ? &root : find_path(root, path.substr(0, dot));
+  if (!parent || !parent->is_map()) return "";
+  std::string s;
+  for (const auto& e : parent->entries) s += (s.empty() ? "" : ", ") + e.key;
+  return s;
+}
+
+/// The starting value of a (non-gain) parameter: the trial's value, or the default of a key
+/// the trial does not set. Throws ConfigError when the path names no real-valued key.
+double initial_value(const config::Value& tree, const config::Schema& schema, const TuneParam& p,
+                     const std::string& arch) {
+  const config::Mark where{"--param " + p.path + "=" + g17(p.lower) + ":" + g17(p.upper), 0, 0};
+  const auto& entries = schema.entries();
+  const auto se = entries.find(schema_key(p.path));
+  if (se != entries.end() && se->second.type != "number")
+    throw config::ConfigError(where, p.path, "is a key of type " + se->second.type + "; only real-valued keys (numbers) can be tuned");
+  if (const config::Value* v = find_path(tree, p.path)) {
+    double x = 0;
+    if (!v->is_scalar() || v->quoted || !config::parse_finite_number(v->scalar, x))
+      throw config::ConfigError(v->mark, p.path,
+                                "is " + std::string(v->is_scalar() ? "'" + v->scalar + "'" : v->kind_name()) +
+                                    ", not a number; give a numeric starting value with --set " + p.path + "=...");
+    if (se == entries.end())
+      throw config::ConfigError(v->mark, p.path, "is not read by the trial loader or architecture " + arch);
+    return x;
+  }
+  if (se != entries.end()) {
+    double x = 0;
+    if (config::parse_finite_number(se->second.fallback, x)) return x;
+    throw config::ConfigError(where, p.path, "is not set in the trial and has no numeric default; give it with --set " + p.path + "=...");
+  }
+  const std::string keys = sibling_keys(tree, p.path);
+  throw config::ConfigError(where, p.path,
+                            "no such numeric key in the trial (architecture " + arch + ")" +
+                                (keys.empty() ? std::string() : "; keys there: " + keys));
+}
+
+}  // namespace
+
+TuneEvaluation evaluate_objective(const std::string& trial_path, const std::vector<std::string>& overrides,
+                                  const TuneOptions& options, bool strict) {
+  ScratchDir dir(options.work_dir);
+  return evaluate_in(trial_path, overrides, options, dir.path(), strict);
+}
+
+// ---------------------------------------------------------------------------------------
+// The tuner
+
+namespace {
+
+struct Context {
+  const std::string* path = nullptr;
+  std::vector<std::string> base;       // caller's overrides + gains the file lacks
+  const std::vector<TunedParam>* params = nullptr;
+  const TuneOptions* opt = nullptr;
+  std::string dir;
+  std::map<std::vector<double>, TuneEvaluation> cache;
+  std::vector<TuneEvaluation> history;
+  int calls = 0;
+  std::exception_ptr error;
+};
+
+std::vector<double> denormalise(const std::vector<TunedParam>& ps, const double* u) {
+  std::vector<double> x(ps.size());
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const double ui = std::clamp(u[i], 0.0, 1.0);
+    x[i] = std::clamp(ps[i].lower + ui * (ps[i].upper - ps[i].lower), ps[i].lower, ps[i].upper);
+  }
+  return x;
+}
+
+std::vector<std::string> value_overrides(const std::vector<TunedParam>& ps, const std::vector<double>& x) {
+  std::vector<std::string> o;
+  for (std::size_t i = 0; i < ps.size(); ++i) o.push_back(ps[i].path + "=" + g17(x[i]));
+  return o;
+}
+
+double objective(unsigned n, const double* u, double* grad, void* data) {
+  auto* c = static_cast<Context*>(data);
+  (void)n;
+  (void)grad;  // derivative-free algorithms only
+  ++c->calls;
+  try {
+    const std::vector<double> x = denormalise(*c->params, u);
+    auto it = c->cache.find(x);
+    if (it != c->cache.end()) return it->second.objective;
+    std::vector<std::string> ov = c->base;
+    for (auto& s : value_overrides(*c->params, x)) ov.push_back(std::move(s));
+    TuneEvaluation e = evaluate_in(*c->path, ov, *c->opt, c->dir, false);
+    e.index = static_cast<int>(c->history.size()) + 1;
+    e.values = x;
+    c->history.push_back(e);
+    c->cache.emplace(x, e);
+    if (c->opt->progress) c->opt->progress(e);
+    return e.objective;
+  } catch (...) {
+    // I/O and internal errors end the run; they are rethrown after NLopt returns.
+    c->error = std::current_exception();
+    throw nlopt::forced_stop();
+  }
+}
+
+void yaml_eval(std::string& y, const char* key, const TuneEvaluation& e, const std::vector<TunedParam>& ps) {
+  y += std::string("  ") + key + ":\n";
+  y += "    objective: " + g17(e.objective) + "\n";
+  if (e.penalized) {
+    y += "    penalized: true\n    reason: " + quote(e.reason) + "\n";
+  } else {
+    y += "    itae_position: " + g17(e.itae.position) + "\n";
+    y += "    itae_force: " + g17(e.itae.force) + "\n";
+  }
+  if (!e.values.empty()) {
+    y += "    values: {";
+    for (std::size_t i = 0; i < ps.size() && i < e.values.size(); ++i) y += (i ? ", " : "") + ps[i].path + ": " + g17(e.values[i]);
+    y += "}\n";
+  }
+}
+
+}  // namespace
+
+TuneResult tune(const std::string& trial_path, const std::vector<std::string>& overrides,
+                const std::vector<TuneParam>& params, const TuneOptions& o) {
+  if (params.empty() && !o.all_gains)
+    throw config::ConfigError({"csc-tune", 0, 0}, "", "no parameter to tune: give --param path=lower:upper or --gains");
+  if (o.max_evals < 1) throw config::ConfigError({"--max-evals", 0, 0}, "", "expected at least 1 evaluation");
+  if (!(o.penalty > 0)) throw config::ConfigError({"penalty", 0, 0}, "", "expected a positive penalty");
+  if (!(o.initial_step > 0 && o.initial_step <= 1))
+    throw config::ConfigError({"initial_step", 0, 0}, "", "expected a step in (0, 1] (normalised units)");
+  TuneResult R;
+  R.trial_path = trial_path;
+  R.overrides = overrides;
+  R.algorithm = std::string(to_string(o.algorithm)) + " (NLopt " + nlopt_name(o.algorithm) + ")";
+  R.seed = o.seed;
+  R.max_evals = o.max_evals;
+
+  // The trial as given must load (a truly unstable design is allowed: it gets penalized).
+  std::vector<std::string> strict_ov = overrides;
+  strict_ov.push_back(kAllowUnstable);
+  std::unique_ptr<Trial> trial0 = load_trial(trial_path, strict_ov);
+  R.architecture = trial0->arch->name();
+  R.duration_s = trial0->duration_s;
+  if (!(trial0->duration_s > 0))
+    throw config::ConfigError({trial_path, 0, 0}, "trial.duration_s", "tuning needs a positive duration (0 runs until stopped)");
+  config::Value tree = config::parse_file(trial_path);
+  for (const auto& s : overrides) config::apply_override(tree, s);
+
+  // Gains mode: every gain of the report is written into design.gains (the file's own
+  // design.gains entries are kept), so the conditions are not solved and the untuned gains
+  // stay at their designed values.
+  bool gains_mode = o.all_gains;
+  std::set<std::string> seen;
+  for (const auto& p : params) {
+    if (!seen.insert(p.path).second)
+      throw config::ConfigError({"--param " + p.path, 0, 0}, p.path, "is given twice");
+    if (!(std::isfinite(p.lower) && std::isfinite(p.upper) && p.lower < p.upper))
+      throw config::ConfigError({"--param " + p.path, 0, 0}, p.path, "expected finite bounds with lower < upper");
+    if (starts_with(p.path, kGainsPrefix)) gains_mode = true;
+  }
+  std::vector<std::string> base = overrides;
+  std::map<std::string, double> gains;
+  std::string gain_list;
+  if (gains_mode) {
+    for (const auto& g : trial0->report.gains) {
+      gains[g.name] = g.value;
+      gain_list += (gain_list.empty() ? "" : ", ") + g.name;
+      const std::string path = kGainsPrefix + g.name;
+      if (!find_path(tree, path)) {
+        const std::string ov = path + "=" + g17(g.value);
+        base.push_back(ov);
+        config::apply_override(tree, ov);
+      }
+    }
+    if (gains.empty())
+      throw config::ConfigError({"--gains", 0, 0}, "design.gains", "architecture " + R.architecture + " reports no gains to tune");
+    // A reported gain the architecture does not take in design.gains (a derived or fixed
+    // quantity, e.g. EFC's C5 = −1 of Eq 6.50) is left out, unless it is to be tuned.
+    while (true) {
+      std::vector<std::string> check = base;
+      check.push_back(kAllowUnstable);
+      try {
+        trial0 = load_trial(trial_path, check);
+        break;
+      } catch (const config::ConfigError& e) {
+        const std::string& k = e.key();
+        const std::string name = starts_with(k, kGainsPrefix) ? k.substr(std::string(kGainsPrefix).size()) : "";
+        const auto own = std::find_if(base.begin() + static_cast<std::ptrdiff_t>(overrides.size()), base.end(),
+                                      [&](const std::string& ov) { return starts_with(ov, k + "="); });
+        const bool droppable = !name.empty() && e.problem().rfind("unknown key", 0) == 0 && gains.count(name) &&
+                               !seen.count(k) && own != base.end();
+        if (!name.empty() && e.problem().rfind("unknown key", 0) == 0 && gains.count(name) && seen.count(k))
+          throw config::ConfigError({"--param " + k, 0, 0}, k,
+                                    "architecture " + R.architecture + " reports the gain '" + name +
+                                        "' but derives it (design.gains does not accept it), so it cannot be tuned "
+                                        "directly; tune what it is derived from");
+        if (!droppable)
+          throw config::ConfigError(e.mark(), e.key(),
+                                    e.problem() + " (tuning raw gains sets design.gains.<name> for every gain of the "
+                                                  "report; architecture " + R.architecture + " must accept design.gains)");
+        base.erase(own);
+        gains.erase(name);
+        R.gains_not_settable.push_back(name);
+      }
+    }
+    tree = config::parse_file(trial_path);
+    for (const auto& s : base) config::apply_override(tree, s);
+  }
+
+  for (const auto& p : params) {
+    TunedParam t;
+    t.path = p.path;
+    t.lower = p.lower;
+    t.upper = p.upper;
+    if (starts_with(p.path, kGainsPrefix)) {
+      const std::string name = p.path.substr(std::string(kGainsPrefix).size());
+      if (!gains.count(name))
+        throw config::ConfigError({"--param " + p.path, 0, 0}, p.path,
+                                  "architecture " + R.architecture + " has no gain '" + name + "'; its gains are: " + gain_list);
+      double x = 0;
+      const config::Value* v = find_path(tree, p.path);
+      if (!v || !v->is_scalar() || !config::parse_finite_number(v->scalar, x))
+        throw config::ConfigError(v ? v->mark : config::Mark{"--param " + p.path, 0, 0}, p.path, "expected a numeric gain");
+      t.initial = x;
+    } else {
+      t.initial = initial_value(tree, trial0->schema, p, R.architecture);
+    }
+    R.params.push_back(t);
+  }
+  if (o.all_gains) {
+    for (const auto& g : trial0->report.gains) {
+      const std::string path = kGainsPrefix + g.name;
+      if (seen.count(path) || !gains.count(g.name)) continue;
+      double x = g.value;
+      if (const config::Value* v = find_path(tree, path)) config::parse_finite_number(v->scalar, x);
+      const double half = o.gain_span * std::max(std::abs(x), o.gain_floor);
+      TunedParam t;
+      t.path = path;
+      t.lower = x - half;
+      t.upper = x + half;
+      t.initial = x;
+      t.automatic_bounds = true;
+      R.params.push_back(t);
+    }
+  }
+  for (auto& t : R.params) t.initial_outside_bounds = t.initial < t.lower || t.initial > t.upper;
+
+  ScratchDir dir(o.work_dir);
+  // Before: the trial as given (in gains mode with its designed gains written out, which
+  // reproduces the solved design exactly: %.17g round-trips).
+  R.before = evaluate_in(trial_path, base, o, dir.path(), true);
+  R.before.index = 0;
+  for (const auto& t : R.params) R.before.values.push_back(t.initial);
+  if (o.progress) o.progress(R.before);
+
+  Context c;
+  c.path = &trial_path;
+  c.base = base;
+  c.params = &R.params;
+  c.opt = &o;
+  c.dir = dir.path();
+  const bool start_inside = std::none_of(R.params.begin(), R.params.end(), [](const TunedParam& t) { return t.initial_outside_bounds; });
+  if (start_inside) c.cache.emplace(R.before.values, R.before);
+
+  const unsigned n = static_cast<unsigned>(R.params.size());
+  nlopt::opt opt(to_nlopt(o.algorithm), n);
+  opt.set_lower_bounds(std::vector<double>(n, 0.0));
+  opt.set_upper_bounds(std::vector<double>(n, 1.0));
+  opt.set_min_objective(objective, &c);
+  opt.set_maxeval(o.max_evals);
+  opt.set_xtol_abs(o.xtol);
+  opt.set_ftol_rel(o.ftol_rel);
+  if (!is_global(o.algorithm)) opt.set_initial_step(o.initial_step);
+  if (o.population > 0) opt.set_population(static_cast<unsigned>(o.population));
+  nlopt::srand(o.seed);
+  std::vector<double> u(n);
+  for (unsigned i = 0; i < n; ++i) {
+    const auto& t = R.params[i];
+    u[i] = std::clamp((t.initial - t.lower) / (t.upper - t.lower), 0.0, 1.0);
+  }
+  double fmin = 0;
+  try {
+    R.stop_reason = describe(opt.optimize(u, fmin));
+  } catch (const nlopt::roundoff_limited&) {
+    R.stop_reason = "roundoff limited";
+  } catch (const nlopt::forced_stop&) {
+    if (c.error) std::rethrow_exception(c.error);
+    R.stop_reason = "forced stop";
+  } catch (const std::exception& e) {
+    if (c.error) std::rethrow_exception(c.error);
+    throw std::runtime_error(std::string("NLopt ") + nlopt_name(o.algorithm) + ": " + e.what());
+  }
+  if (c.error) std::rethrow_exception(c.error);
+
+  R.history = std::move(c.history);
+  R.evaluations = static_cast<int>(R.history.size());
+  R.optimizer_calls = c.calls;
+  for (const auto& e : R.history) R.penalized += e.penalized ? 1 : 0;
+  // The best candidate within the bounds; the start counts when it lies within them.
+  const TuneEvaluation* best = start_inside ? &R.before : nullptr;
+  for (const auto& e : R.history)
+    if (!best || e.objective < best->objective) best = &e;
+  if (!best) throw std::runtime_error("the optimizer evaluated nothing");
+  R.best = *best;
+  for (std::size_t i = 0; i < R.params.size(); ++i) R.params[i].tuned = R.best.values[i];
+
+  // The tuned trial: the file with the caller's overrides, the gains it lacked and the
+  // tuned values.
+  R.tuned_overrides = base;
+  for (auto& s : value_overrides(R.params, R.best.values)) R.tuned_overrides.push_back(std::move(s));
+  config::Value out = config::parse_file(trial_path);
+  for (const auto& s : R.tuned_overrides) config::apply_override(out, s);
+  std::string head = "# Tuned by csc-tune from " + trial_path;
+  for (const auto& s : overrides) head += " --set " + s;
+  head += "\n# ITAE (Eq 6.51/9.30) over " + g6(R.duration_s) + " s: " + g6(R.before.objective) + " -> " +
+          g6(R.best.objective) + " (" + R.algorithm + ", " + std::to_string(R.evaluations) + " evaluations, seed " +
+          std::to_string(R.seed) + ")\n#";
+  for (const auto& t : R.params) head += " " + t.path + "=" + g6(t.tuned);
+  head += "\n# (comments of the original file are not carried over)\n";
+  R.tuned_yaml = head + config::to_yaml(out);
+
+  std::string y = "tuning:\n";
+  y += "  trial: " + quote(trial_path) + "\n";
+  y += "  overrides: [";
+  for (std::size_t i = 0; i < overrides.size(); ++i) y += (i ? ", " : "") + quote(overrides[i]);
+  y += "]\n";
+  y += "  architecture: " + quote(R.architecture) + "\n";
+  y += "  objective: " + quote("ITAE, Eq (6.51)/(9.30): integral over [0, " + g6(R.duration_s) + " s] of t (|" +
+                            o.columns.x_master + " - " + o.columns.x_slave + "| + |" + o.columns.f_master + " - " +
+                            o.columns.f_env + "|) dt") + "\n";
+  y += "  duration_s: " + g17(R.duration_s) + "\n";
+  y += "  mode: " + quote(gains_mode ? "raw gains (design.gains; the design conditions are not solved)"
+                                     : "design parameters (the gains follow from the design conditions)") + "\n";
+  if (!R.gains_not_settable.empty()) {
+    y += "  gains_not_settable: [";
+    for (std::size_t i = 0; i < R.gains_not_settable.size(); ++i) y += (i ? ", " : "") + quote(R.gains_not_settable[i]);
+    y += "]   # reported, but not accepted in design.gains: left to the architecture\n";
+  }
+  y += "  algorithm: " + quote(R.algorithm) + "\n";
+  y += "  seed: " + std::to_string(R.seed) + "\n";
+  y += "  max_evals: " + std::to_string(R.max_evals) + "\n";
+  y += "  optimizer_calls: " + std::to_string(R.optimizer_calls) + "\n";
+  y += "  evaluations: " + std::to_string(R.evaluations) + "   # simulations (repeated points are not re-run)\n";
+  y += "  penalized: " + std::to_string(R.penalized) + "\n";
+  y += "  penalty: " + g17(o.penalty) + "\n";
+  y += "  stop: " + quote(R.stop_reason) + "\n";
+  y += "  objective_before: " + g17(R.before.objective) + "\n";
+  y += "  objective_after: " + g17(R.best.objective) + "\n";
+  y += "  improvement: " + g17(R.before.objective > 0 ? 1 - R.best.objective / R.before.objective : 0.0) + "\n";
+  y += "  parameters:\n";
+  for (const auto& t : R.params) {
+    y += "    - {path: " + quote(t.path) + ", lower: " + g17(t.lower) + ", upper: " + g17(t.upper) + ", initial: " + g17(t.initial) +
+         ", tuned: " + g17(t.tuned) + (t.automatic_bounds ? ", automatic_bounds: true" : "") +
+         (t.initial_outside_bounds ? ", initial_outside_bounds: true" : "") + "}\n";
+  }
+  yaml_eval(y, "before", R.before, R.params);
+  yaml_eval(y, "after", R.best, R.params);
+  R.report_yaml = y;
+  return R;
+}
+
+}  // namespace csc::runtime

@@ -1,0 +1,93 @@
+// Every bilateral architecture runs over DDS with the same code as offline: one scenario per
+// architecture is started by csc-launch as three processes (Fast DDS, loopback), and the
+// slave's positions follow csc-sim's on the same file.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "runtime/recording.hpp"
+#include "support/dds_trial.hpp"
+#include "support/process.hpp"
+#include "support/reference.hpp"
+
+using namespace csc;
+using namespace std::chrono_literals;
+
+namespace {
+
+struct Scenario {
+  const char* architecture;
+  const char* file;  ///< under config/
+};
+void PrintTo(const Scenario& s, std::ostream* os) { *os << s.architecture << " on " << s.file; }
+
+std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
+
+class DdsArchitecture : public ::testing::TestWithParam<Scenario> {};
+
+constexpr double kDuration_s = 4.0;
+
+}  // namespace
+
+TEST_P(DdsArchitecture, ThreeProcessesFollowTheOfflineSimulation) {
+  const Scenario sc = GetParam();
+  test::Leftovers guard;
+  test::TempDir dir(std::string("dds-") + sc.architecture);
+  const test::Isolation iso(10 + static_cast<int>(std::hash<std::string>{}(sc.architecture) % 40));
+  const std::string trial = test::source_path(std::string("config/") + sc.file);
+  const auto sets = test::cat(iso.sets(), {"--set", "trial.duration_s=" + std::to_string(kDuration_s)});
+
+  const auto launch = test::run(test::cat({exe("csc-launch"), trial, "--output", dir / "dds", "--no-live"}, sets), 120s,
+                                dir / "launch.out");
+  std::printf("%s\n", launch.output.c_str());
+  ASSERT_FALSE(launch.timed_out);
+  ASSERT_EQ(launch.exit_code, 0) << launch.output;
+  guard.expect_none();
+  EXPECT_NE(launch.output.find(std::string("(") + sc.architecture + ")"), std::string::npos)
+      << "the launcher did not run architecture " << sc.architecture;
+
+  const auto sim = test::run(test::cat({exe("csc-sim"), trial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+
+  for (const char* n : {"operator", "master", "slave"}) {
+    const YAML::Node s = YAML::LoadFile(dir / (std::string("dds/") + n + ".summary.yaml"));
+    EXPECT_EQ(s["exit_code"].as<int>(), 0) << n;
+    EXPECT_LT(s["loop"]["overrun_fraction"].as<double>(), 0.05) << n;
+  }
+
+  // Every slave position column (x_s1, or x_s1_j1, x_s1_j2, ... per joint) against csc-sim:
+  // within 3 % of its range over the run plus 1e-4 (the DDS run differs from the offline one
+  // only by when samples become visible, < 1 ms of a period).
+  const auto dds = runtime::read_recording(dir / "dds/slave.csv");
+  const auto off = runtime::read_recording(dir / "sim/slave.csv");
+  std::size_t compared = 0;
+  for (const auto& col : off.columns) {
+    if (col.rfind("x_s1", 0) != 0) continue;
+    ++compared;
+    double lo = 1e300, hi = -1e300, worst = 0, worst_t = 0;
+    for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
+      const double v = off.at(col, t);
+      lo = std::min(lo, v), hi = std::max(hi, v);
+      const double d = std::abs(dds.at(col, t) - v);
+      if (d > worst) worst = d, worst_t = t;
+    }
+    const double tol = 0.03 * (hi - lo) + 1e-4;
+    std::printf("%s %s: largest deviation from csc-sim %.3g at t = %.3f s (range %.3g, bound %.3g)\n", sc.architecture,
+                col.c_str(), worst, worst_t, hi - lo, tol);
+    EXPECT_GT(hi - lo, 1e-3) << col << " does not move: the comparison would be vacuous";
+    EXPECT_LE(worst, tol) << col;
+  }
+  EXPECT_GT(compared, 0u) << "no x_s1 column in the slave's recording";
+}
+
+INSTANTIATE_TEST_SUITE_P(Bilateral, DdsArchitecture,
+                         ::testing::Values(Scenario{"sc_standard", "ch3_sc_standard.yaml"}, Scenario{"sc_eso", "ch3_sim.yaml"},
+                                           Scenario{"rbfnn", "ch3_rbfnn_compare.yaml"},
+                                           Scenario{"sc_fuzzy_ndob", "ch4_sim.yaml"},
+                                           Scenario{"csc_nonlinear", "ch7_delay.yaml"},
+                                           Scenario{"csc_mdof", "ch8_two_link.yaml"}, Scenario{"csc_dob", "ch9_dob_sim.yaml"},
+                                           Scenario{"efc", "ch6_efc_compare.yaml"}, Scenario{"efc_pd", "ch9_efcpd_compare.yaml"}),
+                         [](const auto& info) { return std::string(info.param.architecture); });
