@@ -61,7 +61,7 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
   for (const auto& n : trial.nodes) any = any || std::filesystem::exists(dir + "/" + n.name + ".summary.yaml");
   if (!any) return out;
   out += "loop and links:\n  " + pad("node", 10) + pad("exit", 6) + pad("ticks", 8) + pad("rate Hz", 10) +
-         pad("err p50 us", 12) + pad("p99 us", 9) + pad("max us", 10) + pad("overruns", 10) + pad(">1ms", 6) +
+         pad("err p50 us", 12) + pad("p99 us", 9) + pad("max us", 10) + pad("overruns", 15) + pad(">1ms", 6) +
          "inputs (latency p50 / age at visibility p50 / rtt p50, ms)\n";
   for (const auto& n : trial.nodes) {
     const std::string path = dir + "/" + n.name + ".summary.yaml";
@@ -77,7 +77,7 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
              pad(num(l["rate_hz"].as<double>(), "%.2f"), 10) + pad(num(l["period_error_us"]["p50"].as<double>(), "%.1f"), 12) +
              pad(num(l["period_error_us"]["p99"].as<double>(), "%.1f"), 9) +
              pad(num(l["period_error_us"]["max"].as<double>(), "%.0f"), 10) +
-             pad(l["overruns"].as<std::string>() + " (" + num(100 * l["overrun_fraction"].as<double>(), "%.2f") + "%)", 10) +
+             pad(l["overruns"].as<std::string>() + " (" + num(100 * l["overrun_fraction"].as<double>(), "%.2f") + "%)", 15) +
              pad(l["stalls_over_1ms"].as<std::string>(), 6);
       bool first = true;
       for (const auto& in : y["inputs"]) {

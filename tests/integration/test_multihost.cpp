@@ -1,0 +1,162 @@
+// A trial across two "hosts": network namespaces joined by a veth pair, with the operator and
+// the master in one and the slave in the other, talking real UDP over the veth with unicast
+// discovery (no multicast), each node confined to its own address by its per-node `network:`.
+// The samples must cross the veth (its packet counters), and the result must be csc-sim's on
+// the same file. Namespaces and processes are removed even when the test fails.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "runtime/recording.hpp"
+#include "support/dds_trial.hpp"
+#include "support/process.hpp"
+#include "support/reference.hpp"
+
+using namespace csc;
+using namespace std::chrono_literals;
+
+namespace {
+
+const std::string kTrial = test::source_path("config/ch6_omni.yaml");
+constexpr double kDuration_s = 8.0;
+
+std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
+
+/// Runs a command to completion (bounded); its exit code.
+int sh(const std::vector<std::string>& argv, const std::string& log, std::string* output = nullptr) {
+  const auto r = test::run(argv, 20s, log);
+  if (output) *output = r.output;
+  return r.exit_code;
+}
+
+/// Two namespaces "<base>a" (10.77.<n>.1 on veth "<base>a") and "<base>b" (10.77.<n>.2),
+/// each with lo up; deleted (with the veth) on destruction.
+class VethPair {
+ public:
+  explicit VethPair(const std::string& log_dir) : log_(log_dir + "/netns.log") {
+    const int n = static_cast<int>(getpid() % 200) + 20;
+    base_ = "csc" + std::to_string(getpid() % 100000);
+    addr_[0] = "10.77." + std::to_string(n) + ".1";
+    addr_[1] = "10.77." + std::to_string(n) + ".2";
+    const std::string ip = "/bin/ip";
+    const std::vector<std::vector<std::string>> steps = {
+        {ip, "netns", "add", ns(0)},
+        {ip, "netns", "add", ns(1)},
+        {ip, "link", "add", dev(0), "type", "veth", "peer", "name", dev(1)},
+        {ip, "link", "set", dev(0), "netns", ns(0)},
+        {ip, "link", "set", dev(1), "netns", ns(1)},
+        {ip, "-n", ns(0), "addr", "add", addr_[0] + "/24", "dev", dev(0)},
+        {ip, "-n", ns(1), "addr", "add", addr_[1] + "/24", "dev", dev(1)},
+        {ip, "-n", ns(0), "link", "set", dev(0), "up"},
+        {ip, "-n", ns(1), "link", "set", dev(1), "up"},
+        {ip, "-n", ns(0), "link", "set", "lo", "up"},
+        {ip, "-n", ns(1), "link", "set", "lo", "up"},
+    };
+    for (const auto& s : steps) {
+      std::string out;
+      if (sh(s, log_, &out) != 0) {
+        error_ = "`" + s[1] + " " + s[2] + " " + s[3] + " ...` failed: " + out;
+        return;
+      }
+    }
+    ok_ = true;
+  }
+  ~VethPair() {
+    for (int i = 0; i < 2; ++i) sh({"/bin/ip", "netns", "del", ns(i)}, log_);  // takes the veth with it
+  }
+  bool ok() const { return ok_; }
+  const std::string& error() const { return error_; }
+  std::string ns(int i) const { return base_ + (i ? "b" : "a"); }
+  std::string dev(int i) const { return base_ + (i ? "b" : "a"); }
+  const std::string& addr(int i) const { return addr_[i]; }
+  /// Packets received by the veth end in namespace i.
+  std::uint64_t rx_packets(int i) const {
+    std::string out;
+    if (sh({"/bin/ip", "netns", "exec", ns(i), "cat", "/sys/class/net/" + dev(i) + "/statistics/rx_packets"}, log_, &out) != 0)
+      return 0;
+    return std::stoull(out);
+  }
+
+
+ private:
+  std::string log_, base_, addr_[2], error_;
+  bool ok_ = false;
+};
+
+}  // namespace
+
+TEST(MultiHost, NodesInTwoNamespacesOverVethMatchTheOfflineSimulation) {
+  test::Leftovers guard;
+  test::TempDir dir("multihost");
+  std::string ns_names[2];
+  {
+    VethPair net(dir.path());
+    ASSERT_TRUE(net.ok()) << "cannot build the namespaces (needs root and veth): " << net.error();
+    ns_names[0] = net.ns(0), ns_names[1] = net.ns(1);
+    const test::Isolation iso(9);
+    // Host A (operator, master) and host B (slave): each node lists its own address and the
+    // other host as its unicast discovery peer; nothing is on loopback but same-host traffic.
+    std::vector<std::string> sets = test::cat(
+        iso.sets(), {"--set", "trial.duration_s=" + std::to_string(kDuration_s), "--set", "runtime.ready_timeout_s=30"});
+    for (const char* n : {"operator", "master"})
+      sets = test::cat(sets, {"--set", std::string("nodes.") + n + ".network.interfaces=[" + net.addr(0) + "]", "--set",
+                              std::string("nodes.") + n + ".network.peers=[" + net.addr(1) + "]"});
+    sets = test::cat(sets, {"--set", "nodes.slave.network.interfaces=[" + net.addr(1) + "]", "--set",
+                            "nodes.slave.network.peers=[" + net.addr(0) + "]"});
+
+    const std::uint64_t rx0[2] = {net.rx_packets(0), net.rx_packets(1)};
+    struct Node {
+      const char* name;
+      int host;
+      pid_t pid = -1;
+    } nodes[] = {{"operator", 0}, {"master", 0}, {"slave", 1}};
+    for (auto& n : nodes)
+      n.pid = test::spawn_tagged(test::cat({"/bin/ip", "netns", "exec", net.ns(n.host), exe(std::string("csc-") + n.name), kTrial,
+                                            "--node", n.name, "--output", dir / "dds"},
+                                           sets),
+                                 dir / (std::string(n.name) + ".out"));
+    for (auto& n : nodes) {
+      const int code = test::wait_or_kill(n.pid, 90s);
+      std::ifstream f(dir / (std::string(n.name) + ".out"));
+      const std::string out((std::istreambuf_iterator<char>(f)), {});
+      EXPECT_EQ(code, 0) << n.name << ":\n" << out;
+    }
+    const std::uint64_t rx[2] = {net.rx_packets(0) - rx0[0], net.rx_packets(1) - rx0[1]};
+    std::printf("veth packets received: host A %llu, host B %llu\n", static_cast<unsigned long long>(rx[0]),
+                static_cast<unsigned long long>(rx[1]));
+    // 1 kHz for 8 s: the slave receives two streams, the master one; discovery on top.
+    EXPECT_GT(rx[1], static_cast<std::uint64_t>(1000 * kDuration_s)) << "the master's samples did not cross the veth";
+    EXPECT_GT(rx[0], static_cast<std::uint64_t>(500 * kDuration_s)) << "the slave's samples did not cross the veth";
+    guard.expect_none();
+
+    const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+    ASSERT_EQ(sim.exit_code, 0) << sim.output;
+    const auto dds = runtime::read_recording(dir / "dds/slave.csv");
+    const auto off = runtime::read_recording(dir / "sim/slave.csv");
+    double lo = 1e300, hi = -1e300, worst = 0;
+    for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
+      const double v = off.at("x_s1", t);
+      lo = std::min(lo, v), hi = std::max(hi, v);
+      worst = std::max(worst, std::abs(dds.at("x_s1", t) - v));
+    }
+    std::printf("two hosts: x_s1 largest deviation from csc-sim %.3g (%.2f %% of its range %.3g)\n", worst,
+                100 * worst / (hi - lo), hi - lo);
+    EXPECT_GT(hi - lo, 1e-3);
+    EXPECT_LE(worst, 0.03 * (hi - lo) + 1e-4);
+    // The slave measured its link to the other host by round trips (echoed stamps).
+    const YAML::Node s = YAML::LoadFile(dir / "dds/slave.summary.yaml");
+    const double rtt = s["inputs"]["master_composite"]["rtt_ms"]["p50"].as<double>();
+    std::printf("slave: round trip to the master p50 %.3f ms\n", rtt);
+    EXPECT_TRUE(std::isfinite(rtt) && rtt > 0 && rtt < 50) << rtt;
+  }
+  // The namespaces are gone (the guard above ran first).
+  std::string out;
+  sh({"/bin/ip", "netns", "list"}, dir / "after.log", &out);
+  EXPECT_EQ(out.find(ns_names[0]), std::string::npos) << out;
+  EXPECT_EQ(out.find(ns_names[1]), std::string::npos) << out;
+}
