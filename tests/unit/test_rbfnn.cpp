@@ -16,6 +16,7 @@
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
+#include "support/method_of_steps.hpp"
 #include "support/reference.hpp"
 
 using namespace csc;
@@ -39,30 +40,6 @@ double gauss(const Params& P, int j, double x1, double x2) {
 }
 double sat(double v) { return std::max(-1.0, std::min(1.0, v)); }
 
-std::vector<Eigen::VectorXd> method_of_steps(
-    const std::function<Eigen::VectorXd(double, const Eigen::VectorXd&, const Eigen::VectorXd&)>& f,
-    const Eigen::VectorXd& y0, double T, double h, double t_end) {
-  const auto steps = static_cast<std::size_t>(std::llround(t_end / h));
-  std::vector<Eigen::VectorXd> y{y0};
-  auto past = [&](double t) -> Eigen::VectorXd {
-    if (t < 0) return Eigen::VectorXd::Zero(y0.size());
-    const double k = t / h;
-    const auto i = static_cast<std::size_t>(std::floor(k + 1e-9));
-    if (i + 1 >= y.size()) return y.back();
-    const double a = k - static_cast<double>(i);
-    return (1 - a) * y[i] + a * y[i + 1];
-  };
-  for (std::size_t k = 0; k < steps; ++k) {
-    const double t = static_cast<double>(k) * h;
-    const Eigen::VectorXd& yk = y.back();
-    const Eigen::VectorXd k1 = f(t, yk, past(t - T));
-    const Eigen::VectorXd k2 = f(t + h / 2, yk + h / 2 * k1, past(t + h / 2 - T));
-    const Eigen::VectorXd k3 = f(t + h / 2, yk + h / 2 * k2, past(t + h / 2 - T));
-    const Eigen::VectorXd k4 = f(t + h, yk + h * k3, past(t + h - T));
-    y.push_back(yk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4));
-  }
-  return y;
-}
 
 // z = [x_m1, x_m2, x_r, v_r, W_m (5), x_s1, x_s2, x_d, v_d, W_s (5)]. Eq (3.25) per side with
 // e = reference − x1, s = ė + k e, u = l s + Ŵᵀh + η sat(s/φ) − τ, Ŵ' = s h / δ; master
@@ -93,7 +70,7 @@ std::vector<Eigen::VectorXd> reference(const Params& P, double h, double t_end) 
     dz(10) = -P.as1 * std::sin(z(9)) - P.as2 * z(10) + P.bs * us_net;  // u_s − F_e with u_s ∋ +F_e
     return dz;
   };
-  return method_of_steps(f, Eigen::VectorXd::Zero(20), P.T, h, t_end);
+  return test::method_of_steps(f, Eigen::VectorXd::Zero(20), P.T, h, t_end);
 }
 
 struct SimRun {
