@@ -16,6 +16,8 @@
 #include "control/architectures/efc.hpp"
 #include "control/architectures/efc_pd.hpp"
 #include "control/architectures/rbfnn.hpp"
+#include "control/architectures/csc_mmss.hpp"
+#include "control/architectures/csc_multilateral.hpp"
 
 namespace csc::control {
 
@@ -39,6 +41,8 @@ const std::vector<Entry>& entries() {
       {"efc", make_efc_architecture},
       {"efc_pd", make_efc_pd_architecture},
       {"rbfnn", make_rbfnn_architecture},
+      {"csc_mmss", make_csc_mmss_architecture},
+      {"csc_multilateral", make_csc_multilateral_architecture},
   };
   return e;
 }
