@@ -1,5 +1,7 @@
 #include "control/csc_bilateral_arch.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -21,11 +23,7 @@ model::JointModel read_joint(const config::Section& s) {
   return m;
 }
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 }  // namespace
 

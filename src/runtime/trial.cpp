@@ -1,5 +1,7 @@
 #include "runtime/trial.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cctype>
 #include <cstdio>
 #include <stdexcept>
@@ -36,11 +38,7 @@ TrialNode* Trial::node(const std::string& name) {
 
 namespace {
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 void check_identifier(const config::Section& s, const std::string& key, const std::string& v) {
   if (v.empty() || v.size() > 48) s.fail(key, "expected 1 to 48 characters, got \"" + v + "\"");

@@ -1,5 +1,7 @@
 #include "runtime/tuning.hpp"
 
+#include "config/number_text.hpp"
+
 #include <nlopt.hpp>
 
 #include <algorithm>
@@ -24,11 +26,7 @@ namespace csc::runtime {
 
 namespace {
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 std::string g6(double v) {
   char b[40];

@@ -1,12 +1,15 @@
-// Every bilateral architecture runs over DDS with the same code as offline: one scenario per
-// architecture is started by csc-launch as three processes (Fast DDS, loopback), and the
-// slave's positions follow csc-sim's on the same file.
+// Every architecture runs over DDS with the same code as offline: one scenario per architecture
+// is started by csc-launch, one process per node (Fast DDS, loopback), and every slave's
+// positions follow csc-sim's on the same file.
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "runtime/recording.hpp"
 #include "support/dds_trial.hpp"
@@ -21,6 +24,7 @@ namespace {
 struct Scenario {
   const char* architecture;
   const char* file;  ///< under config/
+  int slaves = 1;    ///< slave nodes the trial has
 };
 void PrintTo(const Scenario& s, std::ostream* os) { *os << s.architecture << " on " << s.file; }
 
@@ -32,11 +36,11 @@ constexpr double kDuration_s = 4.0;
 
 }  // namespace
 
-TEST_P(DdsArchitecture, ThreeProcessesFollowTheOfflineSimulation) {
+TEST_P(DdsArchitecture, OneProcessPerNodeFollowsTheOfflineSimulation) {
   const Scenario sc = GetParam();
   test::Leftovers guard;
-  test::TempDir dir(std::string("dds-") + sc.architecture);
-  const test::Isolation iso(10 + static_cast<int>(std::hash<std::string>{}(sc.architecture) % 40));
+  test::TempDir dir(std::string("dds-") + sc.architecture + "-" + std::filesystem::path(sc.file).stem().string());
+  const test::Isolation iso(10 + static_cast<int>(std::hash<std::string>{}(sc.file) % 40));
   const std::string trial = test::source_path(std::string("config/") + sc.file);
   const auto sets = test::cat(iso.sets(), {"--set", "trial.duration_s=" + std::to_string(kDuration_s)});
 
@@ -52,35 +56,47 @@ TEST_P(DdsArchitecture, ThreeProcessesFollowTheOfflineSimulation) {
   const auto sim = test::run(test::cat({exe("csc-sim"), trial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
 
-  for (const char* n : {"operator", "master", "slave"}) {
-    const YAML::Node s = YAML::LoadFile(dir / (std::string("dds/") + n + ".summary.yaml"));
+  // The nodes are the recordings csc-sim wrote: operator/master/slave for a bilateral trial,
+  // operator1..k, master1..k, slave1..l for a multilateral one. Every one of them must have run
+  // over DDS too.
+  std::vector<std::string> nodes;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "sim"))
+    if (e.path().extension() == ".csv") nodes.push_back(e.path().stem().string());
+  std::sort(nodes.begin(), nodes.end());
+  ASSERT_GE(nodes.size(), 3u) << "csc-sim wrote fewer than three recordings";
+  std::size_t slaves = 0, compared = 0;
+  for (const auto& n : nodes) {
+    ASSERT_TRUE(std::filesystem::exists(dir / ("dds/" + n + ".summary.yaml"))) << "node " << n << " did not run over DDS";
+    const YAML::Node s = YAML::LoadFile(dir / ("dds/" + n + ".summary.yaml"));
     EXPECT_EQ(s["exit_code"].as<int>(), 0) << n;
     EXPECT_LT(s["loop"]["overrun_fraction"].as<double>(), 0.05) << n;
-  }
+    if (n.rfind("slave", 0) != 0) continue;
+    ++slaves;
 
-  // Every slave position column (x_s1, or x_s1_j1, x_s1_j2, ... per joint) against csc-sim:
-  // within 3 % of its range over the run plus 1e-4 (the DDS run differs from the offline one
-  // only by when samples become visible, < 1 ms of a period).
-  const auto dds = runtime::read_recording(dir / "dds/slave.csv");
-  const auto off = runtime::read_recording(dir / "sim/slave.csv");
-  std::size_t compared = 0;
-  for (const auto& col : off.columns) {
-    if (col.rfind("x_s1", 0) != 0) continue;
-    ++compared;
-    double lo = 1e300, hi = -1e300, worst = 0, worst_t = 0;
-    for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
-      const double v = off.at(col, t);
-      lo = std::min(lo, v), hi = std::max(hi, v);
-      const double d = std::abs(dds.at(col, t) - v);
-      if (d > worst) worst = d, worst_t = t;
+    // Every slave position column (x_s1, or x_s1_j1, x_s1_j2, ... per joint) against csc-sim:
+    // within 3 % of its range over the run plus 1e-4 (the DDS run differs from the offline one
+    // only by when samples become visible, < 1 ms of a period).
+    const auto dds = runtime::read_recording(dir / ("dds/" + n + ".csv"));
+    const auto off = runtime::read_recording(dir / ("sim/" + n + ".csv"));
+    for (const auto& col : off.columns) {
+      if (col.rfind("x_s1", 0) != 0 || col.find("_ref") != std::string::npos) continue;
+      ++compared;
+      double lo = 1e300, hi = -1e300, worst = 0, worst_t = 0;
+      for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
+        const double v = off.at(col, t);
+        lo = std::min(lo, v), hi = std::max(hi, v);
+        const double d = std::abs(dds.at(col, t) - v);
+        if (d > worst) worst = d, worst_t = t;
+      }
+      const double tol = 0.03 * (hi - lo) + 1e-4;
+      std::printf("%s %s %s: largest deviation from csc-sim %.3g at t = %.3f s (range %.3g, bound %.3g)\n", sc.architecture,
+                  n.c_str(), col.c_str(), worst, worst_t, hi - lo, tol);
+      EXPECT_GT(hi - lo, 1e-3) << n << " " << col << " does not move: the comparison would be vacuous";
+      EXPECT_LE(worst, tol) << n << " " << col;
     }
-    const double tol = 0.03 * (hi - lo) + 1e-4;
-    std::printf("%s %s: largest deviation from csc-sim %.3g at t = %.3f s (range %.3g, bound %.3g)\n", sc.architecture,
-                col.c_str(), worst, worst_t, hi - lo, tol);
-    EXPECT_GT(hi - lo, 1e-3) << col << " does not move: the comparison would be vacuous";
-    EXPECT_LE(worst, tol) << col;
   }
-  EXPECT_GT(compared, 0u) << "no x_s1 column in the slave's recording";
+  EXPECT_EQ(slaves, static_cast<std::size_t>(sc.slaves)) << "slave recordings";
+  EXPECT_GE(compared, slaves) << "a slave's recording has no x_s1 column";
 }
 
 INSTANTIATE_TEST_SUITE_P(Bilateral, DdsArchitecture,
@@ -91,3 +107,13 @@ INSTANTIATE_TEST_SUITE_P(Bilateral, DdsArchitecture,
                                            Scenario{"csc_mdof", "ch8_two_link.yaml"}, Scenario{"csc_dob", "ch9_dob_sim.yaml"},
                                            Scenario{"efc", "ch6_efc_compare.yaml"}, Scenario{"efc_pd", "ch9_efcpd_compare.yaml"}),
                          [](const auto& info) { return std::string(info.param.architecture); });
+
+// k masters x l slaves: one process per operator, master and slave (up to 7 on two cores).
+INSTANTIATE_TEST_SUITE_P(Multilateral, DdsArchitecture,
+                         ::testing::Values(Scenario{"csc_mmss", "ch10_3x1.yaml", 1}, Scenario{"csc_multilateral", "ch11_2x2.yaml", 2},
+                                           Scenario{"csc_multilateral", "ch11_1x3.yaml", 3}),
+                         [](const auto& info) {
+                           std::string n = std::string(info.param.architecture) + "_" + info.param.file;
+                           for (auto& c : n) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return n;
+                         });

@@ -1,6 +1,8 @@
 // csc-teleop — the Ch 9 disturbance-observer CSC architecture: keys, report, node laws.
 #include "control/architectures/csc_dob.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -30,11 +32,7 @@ design::ObserverPolynomial read_poly(const config::Section& o, const char* key, 
   return p;
 }
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 constexpr int kN = 10;  // loop state size
 

@@ -1,5 +1,7 @@
 #include "control/architectures/csc_mdof.hpp"
 
+#include "config/number_text.hpp"
+
 #include <algorithm>
 #include <array>
 #include <complex>
@@ -21,11 +23,7 @@ namespace {
 constexpr int kJoints = 2;  // two-link arms (Eq 8.1-8.4)
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 std::string g6(double v) {
   char b[40];

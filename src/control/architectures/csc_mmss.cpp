@@ -1,5 +1,7 @@
 #include "control/architectures/csc_mmss.hpp"
 
+#include "config/number_text.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -12,11 +14,7 @@ namespace csc::control {
 
 namespace {
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 std::string J(int j) { return std::to_string(j + 1); }
 

@@ -1,5 +1,7 @@
 #include "control/architectures/csc_multilateral.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -16,11 +18,7 @@ namespace {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 std::string g6(double v) {
   char b[40];

@@ -1,5 +1,7 @@
 #include "control/architectures/csc_nonlinear.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -13,11 +15,7 @@ std::unique_ptr<Architecture> make_csc_nonlinear_architecture() { return std::ma
 
 namespace {
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 design::PendulumModel read_pendulum(const config::Section& s) {
   design::PendulumModel m;

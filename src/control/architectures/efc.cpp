@@ -1,6 +1,8 @@
 // csc-teleop — the error-force-compensated three-channel baseline (Eq 6.49/6.50).
 #include "control/architectures/efc.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -20,11 +22,7 @@ model::JointModel read_joint(const config::Section& s) {
   return m;
 }
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 constexpr int kN = 6;
 

@@ -1,6 +1,8 @@
 // csc-teleop — EFC-PD on delayed positions (Eq 9.28/9.29).
 #include "control/architectures/efc_pd.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -20,11 +22,7 @@ model::JointModel read_joint(const config::Section& s) {
   return m;
 }
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 constexpr int kN = 4;
 

@@ -1,5 +1,7 @@
 #include "control/architectures/sc_eso.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -11,11 +13,7 @@ namespace csc::control {
 
 namespace {
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 Eigen::VectorXd as_vector(const std::vector<double>& v) {
   return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));

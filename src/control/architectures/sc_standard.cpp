@@ -1,5 +1,7 @@
 #include "control/architectures/sc_standard.hpp"
 
+#include "config/number_text.hpp"
+
 #include <cmath>
 #include <cstdio>
 
@@ -11,11 +13,7 @@ namespace csc::control {
 
 namespace {
 
-std::string g17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using config::g17;
 
 std::string idx_name(const std::string& base, Eigen::Index i) { return base + std::to_string(i + 1); }
 
