@@ -96,6 +96,12 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                  msec(lat.quantile_ns(0.5)), msec(lat.quantile_ns(0.99)), msec(lat.max_ns()), msec(age.quantile_ns(0.5)),
                  msec(age.quantile_ns(0.99)), msec(age.max_ns()), msec(rtt.quantile_ns(0.5)), msec(rtt.quantile_ns(0.99)),
                  static_cast<unsigned long long>(rtt.count()));
+    const ClockOffset co = rt.clock_offset(static_cast<int>(i));
+    if (co.valid)
+      std::fprintf(f, "    clock_offset_ms: {estimate: %.4f, uncertainty: %.4f, shared_clock: %s}\n", msec(co.offset_ns),
+                   msec(co.uncertainty_ns), co.shared_clock() ? "true" : "false");
+    else
+      std::fprintf(f, "    clock_offset_ms: null  # no round trip measured\n");
   }
   std::fprintf(f, "device_zeroed: %s\n", rt.device_zeroed() ? "true" : "false");
   std::fprintf(f, "publish_dropped: %llu\nnonfinite_commands: %llu\n", static_cast<unsigned long long>(rt.publish_dropped()),

@@ -78,6 +78,8 @@ void NodeRuntime::start(std::int64_t t0_ns) {
     in.latency.reset();
     in.age.reset();
     in.rtt.reset();
+    in.best_rtt_ns = INT64_MAX;
+    in.offset = {};
   }
   fault_.store(Fault::None);
   fault_input_.store(-1);
@@ -110,17 +112,22 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
       ++in.counters.rejected_nonfinite;
       continue;
     }
-    in.last_latency_ns = s.arrival_ns - s.h.stamp_ns;
-    in.latency.add(in.last_latency_ns);
     if (s.h.echo_stamp_ns != 0) {
       in.last_rtt_ns = s.arrival_ns - s.h.echo_stamp_ns - s.h.echo_hold_ns;
       in.rtt.add(in.last_rtt_ns);
+      if (in.last_rtt_ns >= 0 && in.last_rtt_ns < in.best_rtt_ns) {
+        // This sample is the return leg of the round trip: its one-way time is taken as rtt/2.
+        in.best_rtt_ns = in.last_rtt_ns;
+        in.offset = {true, (s.arrival_ns - s.h.stamp_ns) - in.last_rtt_ns / 2, in.last_rtt_ns / 2};
+      }
     }
+    in.last_latency_ns = s.arrival_ns - s.h.stamp_ns - in.stamp_correction_ns();
+    in.latency.add(in.last_latency_ns);
     in.line->push(s);
   }
   if (in.line->update(now_ns)) {
     const transport::Sample* c = in.line->current();
-    in.last_delay_ns = now_ns - c->h.stamp_ns;
+    in.last_delay_ns = now_ns - c->h.stamp_ns - in.stamp_correction_ns();
     in.age.add(in.last_delay_ns);
   }
 }

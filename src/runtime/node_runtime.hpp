@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -78,6 +79,19 @@ struct InputCounters {
   transport::DelayLineCounters delay;
 };
 
+/// Offset of the receiver's clock from a sender's, estimated NTP-style from the round trips
+/// of an input: (arrival − stamp) − rtt/2 of the sample with the smallest round trip, the one
+/// least inflated by queuing. Nodes need no synchronized clocks (delays are injected at the
+/// receiver); the estimate makes the one-way latencies of hosts with different clocks readable.
+struct ClockOffset {
+  bool valid = false;            ///< false until a round trip has been measured
+  std::int64_t offset_ns = 0;    ///< receiver clock − sender clock
+  std::int64_t uncertainty_ns = 0;  ///< ±half the smallest round trip (the path asymmetry is unknown)
+  /// True when the offset cannot be told from zero (same clock, e.g. one host): latencies are
+  /// then taken as measured; otherwise they are corrected by the offset.
+  bool shared_clock() const noexcept { return !valid || std::abs(offset_ns) <= uncertainty_ns + 1000; }
+};
+
 class NodeRuntime {
  public:
   /// Creates publishers and subscribers on `transport` (not real-time).
@@ -113,12 +127,15 @@ class NodeRuntime {
   std::uint64_t nonfinite_commands() const noexcept { return nonfinite_commands_; }
   std::uint64_t publish_dropped() const noexcept;
   InputCounters input_counters(int i) const noexcept;
-  /// One-way latency (arrival − stamp) histogram of an input, ns (same-host clocks).
+  /// One-way latency (arrival − stamp) histogram of an input, ns; corrected by the clock offset
+  /// estimate once the peer's clock is seen to differ (see ClockOffset).
   const DurationHistogram& latency(int i) const noexcept { return inputs_[static_cast<std::size_t>(i)].latency; }
-  /// Age at visibility (visible tick − stamp) histogram of an input, ns.
+  /// Age at visibility (visible tick − stamp) histogram of an input, ns (offset-corrected likewise).
   const DurationHistogram& visible_age(int i) const noexcept { return inputs_[static_cast<std::size_t>(i)].age; }
   /// Round-trip time histogram measured through input i's echoes, ns.
   const DurationHistogram& rtt(int i) const noexcept { return inputs_[static_cast<std::size_t>(i)].rtt; }
+  /// Clock offset of this node from input i's sender (read after the loop stopped).
+  ClockOffset clock_offset(int i) const noexcept { return inputs_[static_cast<std::size_t>(i)].offset; }
   /// Latest device state (written by the loop; read racily for status).
   const device::DeviceState& device_state() const noexcept { return state_; }
   device::Device& device() noexcept { return device_; }
@@ -131,6 +148,10 @@ class NodeRuntime {
     InputCounters counters;
     DurationHistogram latency, age, rtt;
     std::int64_t last_delay_ns = 0, last_latency_ns = 0, last_rtt_ns = 0;
+    std::int64_t best_rtt_ns = INT64_MAX;  ///< smallest round trip so far (the offset's sample)
+    ClockOffset offset;
+    /// What to subtract from (receiver time − sender stamp): 0 while the clocks look shared.
+    std::int64_t stamp_correction_ns() const noexcept { return offset.shared_clock() ? 0 : offset.offset_ns; }
   };
   struct Output {
     OutputPortSpec spec;

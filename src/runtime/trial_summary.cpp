@@ -84,6 +84,9 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
         const YAML::Node v = in.second;
         out += (first ? "" : "; ") + in.first.as<std::string>() + " " + num(v["latency_ms"]["p50"].as<double>(), "%.3f") + "/" +
                num(v["age_at_visibility_ms"]["p50"].as<double>(), "%.1f") + "/" + num(v["rtt_ms"]["p50"].as<double>(), "%.3f");
+        // A peer on another clock (another host): say by how much, as the latencies are corrected by it.
+        if (const YAML::Node co = v["clock_offset_ms"]; co && co.IsMap() && !co["shared_clock"].as<bool>())
+          out += " (clock " + num(co["estimate"].as<double>(), "%+.3f") + "±" + num(co["uncertainty"].as<double>(), "%.3f") + ")";
         first = false;
       }
       const std::string msg = y["message"].as<std::string>();

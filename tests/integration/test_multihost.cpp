@@ -2,7 +2,10 @@
 // the master in one and the slave in the other, talking real UDP over the veth with unicast
 // discovery (no multicast), each node confined to its own address by its per-node `network:`.
 // The samples must cross the veth (its packet counters), and the result must be csc-sim's on
-// the same file. Namespaces and processes are removed even when the test fails.
+// the same file. Host B's clock is an hour ahead (a time namespace, as two machines' monotonic
+// clocks differ by their boot times): the trial needs no synchronized clocks, and each side's
+// clock-offset estimate must find the hour. Namespaces and processes are removed even when the
+// test fails.
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
@@ -24,6 +27,7 @@ namespace {
 
 const std::string kTrial = test::source_path("config/ch6_omni.yaml");
 constexpr double kDuration_s = 8.0;
+constexpr int kHostBClockAhead_s = 3600;  ///< host B's CLOCK_MONOTONIC minus host A's
 
 std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
 
@@ -115,11 +119,14 @@ TEST(MultiHost, NodesInTwoNamespacesOverVethMatchTheOfflineSimulation) {
       int host;
       pid_t pid = -1;
     } nodes[] = {{"operator", 0}, {"master", 0}, {"slave", 1}};
+    // Host B runs in its own time namespace: CLOCK_MONOTONIC kHostBClockAhead_s ahead of host A's.
+    const std::vector<std::string> clock_b = {"/usr/bin/unshare",  "--time", "--monotonic", std::to_string(kHostBClockAhead_s),
+                                              "--boottime",        std::to_string(kHostBClockAhead_s), "--fork", "--kill-child"};
     for (auto& n : nodes)
-      n.pid = test::spawn_tagged(test::cat({"/bin/ip", "netns", "exec", net.ns(n.host), exe(std::string("csc-") + n.name), kTrial,
-                                            "--node", n.name, "--output", dir / "dds"},
-                                           sets),
-                                 dir / (std::string(n.name) + ".out"));
+      n.pid = test::spawn_tagged(
+          test::cat(test::cat({"/bin/ip", "netns", "exec", net.ns(n.host)}, n.host ? clock_b : std::vector<std::string>{}),
+                    test::cat({exe(std::string("csc-") + n.name), kTrial, "--node", n.name, "--output", dir / "dds"}, sets)),
+          dir / (std::string(n.name) + ".out"));
     for (auto& n : nodes) {
       const int code = test::wait_or_kill(n.pid, 90s);
       std::ifstream f(dir / (std::string(n.name) + ".out"));
@@ -153,6 +160,29 @@ TEST(MultiHost, NodesInTwoNamespacesOverVethMatchTheOfflineSimulation) {
     const double rtt = s["inputs"]["master_composite"]["rtt_ms"]["p50"].as<double>();
     std::printf("slave: round trip to the master p50 %.3f ms\n", rtt);
     EXPECT_TRUE(std::isfinite(rtt) && rtt > 0 && rtt < 50) << rtt;
+
+    // Each side found the other's clock an hour off, to within half its best round trip (and
+    // 1 ms for the time the namespaces' offsets were read); latencies were corrected by it.
+    const auto offset_check = [&](const char* node, const char* input, double expected_ms) {
+      const YAML::Node in = YAML::LoadFile(dir / (std::string("dds/") + node + ".summary.yaml"))["inputs"][input];
+      ASSERT_TRUE(in["clock_offset_ms"].IsMap()) << node << " " << input << ": no clock offset estimate";
+      const double est = in["clock_offset_ms"]["estimate"].as<double>(), unc = in["clock_offset_ms"]["uncertainty"].as<double>();
+      const double lat = in["latency_ms"]["p50"].as<double>();
+      std::printf("%s <- %s: clock offset %.3f ms ± %.3f (expected %.0f), corrected latency p50 %.3f ms\n", node, input, est, unc,
+                  expected_ms, lat);
+      EXPECT_NEAR(est, expected_ms, unc + 1.0) << node << " " << input;
+      EXPECT_FALSE(in["clock_offset_ms"]["shared_clock"].as<bool>()) << node << " " << input;
+      EXPECT_GE(lat, 0.0);
+      EXPECT_LT(lat, 20.0) << node << " " << input << ": the latency was not corrected by the offset";
+    };
+    offset_check("slave", "master_composite", 1e3 * kHostBClockAhead_s);
+    offset_check("master", "slave_composite", -1e3 * kHostBClockAhead_s);
+    // On one host (operator and master share host A's clock) the offset is indistinguishable from 0.
+    const YAML::Node op = YAML::LoadFile(dir / "dds/master.summary.yaml")["inputs"]["operator_force"]["clock_offset_ms"];
+    ASSERT_TRUE(op.IsMap()) << "master <- operator_force: no clock offset estimate";
+    std::printf("master <- operator_force (same host): clock offset %.4f ms ± %.4f\n", op["estimate"].as<double>(),
+                op["uncertainty"].as<double>());
+    EXPECT_TRUE(op["shared_clock"].as<bool>()) << "operator -> master on one host";
   }
   // The namespaces are gone (the guard above ran first).
   std::string out;
