@@ -18,6 +18,7 @@
 #include "control/architectures/rbfnn.hpp"
 #include "control/architectures/csc_mmss.hpp"
 #include "control/architectures/csc_multilateral.hpp"
+#include "control/architectures/csc_multilateral_dob.hpp"
 #include "control/architectures/sc_extended_dob.hpp"
 
 namespace csc::control {
@@ -44,6 +45,7 @@ const std::vector<Entry>& entries() {
       {"rbfnn", make_rbfnn_architecture},
       {"csc_mmss", make_csc_mmss_architecture},
       {"csc_multilateral", make_csc_multilateral_architecture},
+      {"csc_multilateral_dob", make_csc_multilateral_dob_architecture},
       {"sc_extended_dob", make_sc_extended_dob_architecture},
   };
   return e;
