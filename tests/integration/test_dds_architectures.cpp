@@ -25,6 +25,9 @@ struct Scenario {
   const char* architecture;
   const char* file;  ///< under config/
   int slaves = 1;    ///< slave nodes the trial has
+  /// Position quantum of the slaves' sensors (rad): a quantized loop that chatters can differ
+  /// from csc-sim by a count when a sample lands one period apart.
+  double quantum = 0.0;
 };
 void PrintTo(const Scenario& s, std::ostream* os) { *os << s.architecture << " on " << s.file; }
 
@@ -33,6 +36,7 @@ std::string exe(const std::string& name) { return test::binary_path("nodes/" + n
 class DdsArchitecture : public ::testing::TestWithParam<Scenario> {};
 
 constexpr double kDuration_s = 4.0;
+constexpr double kQubeEncoderCount_rad = 2 * M_PI / 2048;  ///< Qube-Servo 2 encoder, 2048 counts/rev
 
 }  // namespace
 
@@ -88,7 +92,7 @@ TEST_P(DdsArchitecture, OneProcessPerNodeFollowsTheOfflineSimulation) {
         const double d = std::abs(dds.at(col, t) - v);
         if (d > worst) worst = d, worst_t = t;
       }
-      const double tol = 0.03 * (hi - lo) + 1e-4;
+      const double tol = 0.03 * (hi - lo) + 1e-4 + sc.quantum;
       std::printf("%s %s %s: largest deviation from csc-sim %.3g at t = %.3f s (range %.3g, bound %.3g)\n", sc.architecture,
                   n.c_str(), col.c_str(), worst, worst_t, hi - lo, tol);
       EXPECT_GT(hi - lo, 1e-3) << n << " " << col << " does not move: the comparison would be vacuous";
@@ -111,7 +115,9 @@ INSTANTIATE_TEST_SUITE_P(Bilateral, DdsArchitecture,
 // k masters x l slaves: one process per operator, master and slave (up to 7 on two cores).
 INSTANTIATE_TEST_SUITE_P(Multilateral, DdsArchitecture,
                          ::testing::Values(Scenario{"csc_mmss", "ch10_3x1.yaml", 1}, Scenario{"csc_multilateral", "ch11_2x2.yaml", 2},
-                                           Scenario{"csc_multilateral", "ch11_1x3.yaml", 3}),
+                                           Scenario{"csc_multilateral", "ch11_1x3.yaml", 3},
+                                           Scenario{"csc_multilateral_dob", "ch12_1x2_qube.yaml", 2, kQubeEncoderCount_rad},
+                                           Scenario{"sc_extended_dob", "ch5_tvdelay.yaml", 1}),
                          [](const auto& info) {
                            std::string n = std::string(info.param.architecture) + "_" + info.param.file;
                            for (auto& c : n) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
