@@ -100,7 +100,9 @@ double residual_scale(const Prepared& P, cd s) {
 double relative_residual(const Prepared& P, cd s) {
   const Eigen::MatrixXcd D = delta(P, s);
   if (!D.allFinite()) return INFINITY;
-  Eigen::JacobiSVD<Eigen::MatrixXcd> svd(D);
+  // Bidiagonalisation then divide and conquer: same values as Jacobi, several times faster on
+  // the 20–40-state loops of the multilateral architectures (delay-margin scans call this a lot).
+  Eigen::BDCSVD<Eigen::MatrixXcd> svd(D);
   return svd.singularValues()(svd.singularValues().size() - 1) / residual_scale(P, s);
 }
 
@@ -113,6 +115,16 @@ bool newton_refine(const Prepared& P, cd& s_io) {
   const Eigen::MatrixXcd I = Eigen::MatrixXcd::Identity(n, n);
   cd s = s_io, best = s_io;
   double best_res = relative_residual(P, s);
+  bool evaluated = true;  // s's residual has been compared with best_res
+  const auto consider = [&] {
+    if (evaluated) return;
+    evaluated = true;
+    const double res = relative_residual(P, s);
+    if (res < best_res) {
+      best_res = res;
+      best = s;
+    }
+  };
   for (int it = 0; it < 80; ++it) {
     Eigen::MatrixXcd D = s * I - P.A0.cast<cd>();
     Eigen::MatrixXcd dD = I;
@@ -129,13 +141,13 @@ bool newton_refine(const Prepared& P, cd& s_io) {
     const cd step = 1.0 / t;
     s -= step;
     if (!(std::isfinite(s.real()) && std::isfinite(s.imag()))) break;
-    const double res = relative_residual(P, s);
-    if (res < best_res) {
-      best_res = res;
-      best = s;
-    }
+    evaluated = false;
+    // The residual (an SVD) only where the iterate can be a root: after a small step, and
+    // at the end. Far from a root it could not be accepted anyway.
+    if (std::abs(step) <= 1e-3 * (1.0 + std::abs(s))) consider();
     if (std::abs(step) <= 1e-12 * (1.0 + std::abs(s))) break;
   }
+  consider();
   s_io = best;
   return best_res <= kAcceptResidual;
 }
