@@ -292,7 +292,8 @@ TEST(CycloneSettings, InvalidSettingsThrowInvalidArgument) {
     s.domain = d;
     EXPECT_NO_THROW(CycloneDdsTransport::validate(s));
   }
-  EXPECT_THROW(CycloneDdsTransport::config_xml(good, 10), std::invalid_argument);
+  EXPECT_THROW(CycloneDdsTransport::config_xml(good, 32), std::invalid_argument);  // indices 0..31
+  EXPECT_NO_THROW(CycloneDdsTransport::config_xml(good, 31));
 }
 
 TEST(CycloneSettings, ConfigurationIsConfinedToTheInterfaces) {
@@ -312,12 +313,12 @@ TEST(CycloneSettings, ConfigurationIsConfinedToTheInterfaces) {
   EXPECT_TRUE(has("<SharedMemory><Enable>false</Enable></SharedMemory>"));
   EXPECT_TRUE(has("<ExternalDomainId>7</ExternalDomainId>"));
   EXPECT_TRUE(has("<ParticipantIndex>3</ParticipantIndex>"));
-  EXPECT_TRUE(has("<MaxAutoParticipantIndex>9</MaxAutoParticipantIndex>"));
+  EXPECT_TRUE(has("<MaxAutoParticipantIndex>31</MaxAutoParticipantIndex>"));
   EXPECT_FALSE(has("239.")) << "no multicast address anywhere";
-  // Peers: (interfaces ∪ peers) × the discovery ports of participant indices 0..9, exactly
-  // the Fast DDS backend's initial peers.
-  EXPECT_EQ(count("<Peer "), 20u);
-  for (int i = 0; i < 10; ++i) {
+  // Peers: (interfaces ∪ peers) × the discovery ports of participant indices 0..31 (a 4 × 4
+  // trial and its launcher on one host), exactly the Fast DDS backend's initial peers.
+  EXPECT_EQ(count("<Peer "), 64u);
+  for (int i = 0; i < 32; ++i) {
     const std::string port = std::to_string(7400 + 250 * 7 + 10 + 2 * i);
     EXPECT_TRUE(has("<Peer address=\"127.0.0.1:" + port + "\"/>")) << port;
     EXPECT_TRUE(has("<Peer address=\"10.1.2.3:" + port + "\"/>")) << port;

@@ -20,7 +20,8 @@ namespace csc::transport::cyclonedds_detail {
 /// Participant indices 0..kParticipantIndexRange-1 are probed for a free port pair and listed
 /// as discovery peers: the same range as the Fast DDS backend's participant ids, so that either
 /// stack finds the other by unicast on loopback (no multicast there).
-inline constexpr int kParticipantIndexRange = 10;
+/// 32, as the Fast DDS backend (kParticipantIdRange): both list the same peers.
+inline constexpr int kParticipantIndexRange = 32;
 inline constexpr int kMaxDomain = 232;
 
 /// IDL bounds (idl/csc_msgs.idl).

@@ -23,7 +23,9 @@ namespace csc::transport::fastdds_detail {
 /// Participant ids 0..kParticipantIdRange-1 are probed for a free port pair and listed as
 /// initial peers (Fast DDS's own automatic id is a process-wide counter that never goes back,
 /// so a long-lived process would drift out of any finite peer list).
-inline constexpr int kParticipantIdRange = 10;
+/// 32: a 4 × 4 trial has 12 nodes and the launcher on one host (ports stay inside the domain's
+/// block: 7400 + 250 d + 10 + 2 id < 7400 + 250 (d + 1) for id < 120).
+inline constexpr int kParticipantIdRange = 32;
 inline constexpr int kMaxDomain = 232;
 
 /// IDL bounds (idl/csc_msgs.idl).
