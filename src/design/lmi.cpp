@@ -293,4 +293,20 @@ LmiResult delay_independent_lmi(const Eigen::MatrixXd& A, const std::vector<Eige
   return solve_lmi(p, options);
 }
 
+std::string lyapunov_certificate_text(const LmiResult& r, const std::string& label) {
+  const auto g6 = [](double v) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.6g", v);
+    return std::string(b);
+  };
+  if (!r.feasible || r.X.empty()) return "No Lyapunov certificate (" + label + "): " + r.reason;
+  const Eigen::MatrixXd& P = r.X.front();
+  std::string s = "Lyapunov certificate (" + label + ") P = [";
+  for (Eigen::Index i = 0; i < P.rows(); ++i) {
+    s += i ? "; " : "";
+    for (Eigen::Index j = 0; j < P.cols(); ++j) s += (j ? " " : "") + g6(P(i, j));
+  }
+  return s + "], margin t* = " + g6(r.margin);
+}
+
 }  // namespace csc::design

@@ -67,6 +67,11 @@ LmiResult solve_lmi(const LmiProblem& problem, const LmiOptions& options = {});
 /// Lyapunov: P > 0 with AᵀP + PA < 0 (feasible iff A is Hurwitz). X = {P}.
 LmiResult lyapunov_lmi(const Eigen::MatrixXd& A, const LmiOptions& options = {});
 
+/// One report sentence on a Lyapunov result, `label` naming the LMI (e.g. "Eq B.1"):
+/// "Lyapunov certificate (label) P = [..; ..], margin t* = …" when feasible, else
+/// "No Lyapunov certificate (label): <reason>".
+std::string lyapunov_certificate_text(const LmiResult& r, const std::string& label);
+
 /// Delay-independent stability of x' = A x + Σ_k A_k x(t − τ_k) for all τ_k ≥ 0 by the
 /// Krasovskii functional V = xᵀL1x + Σ_k ∫_{t−τ_k}^t xᵀL2_k x (Theorem 8.3, Eq 8.24, for
 /// one delay; its standard extension to several): L1 > 0, L2_k > 0 and

@@ -254,6 +254,8 @@ TEST(CscMmss, ArchitectureLoopIsTheTestLoopAndTheReportSaysMarginal) {
   bool warned = false;
   for (const auto& w : r.warnings) warned = warned || w.find("marginal") != std::string::npos;
   EXPECT_TRUE(warned);  // ... with a warning
+  // No strict Lyapunov function exists with marginal modes: the report says why, not a P.
+  EXPECT_NE(r.theorem.find("No Lyapunov certificate (Lyapunov LMI on Ã of Eq 10.6)"), std::string::npos) << r.theorem;
   int zeros = 0;
   double rest = -INFINITY;
   for (const auto& s : r.delayed_roots) {

@@ -288,6 +288,9 @@ Rest run_2x1(const std::string& config, const std::vector<std::string>& override
   auto trial = runtime::load_trial(test::source_path(config), overrides);
   EXPECT_EQ(trial->arch->name(), "sc_extended_dob");
   EXPECT_FALSE(trial->report.truly_unstable);
+  // The chosen design's Taylor-delayed Ã is Hurwitz, so the report carries a Lyapunov matrix.
+  EXPECT_NE(trial->report.theorem.find("Lyapunov certificate (Lyapunov LMI on Ã of Eq 5.17) P = ["), std::string::npos)
+      << trial->report.theorem;
   const auto res = runtime::simulate(*trial, {dir.path(), -1, 0});
   EXPECT_TRUE(res.faults.empty());
   const auto m1 = runtime::read_recording(dir / "master1.csv"), m2 = runtime::read_recording(dir / "master2.csv"),

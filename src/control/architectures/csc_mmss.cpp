@@ -8,6 +8,7 @@
 
 #include "config/section.hpp"
 #include "control/loop_analysis.hpp"
+#include "design/lmi.hpp"
 #include "control/operator_law.hpp"
 
 namespace csc::control {
@@ -254,6 +255,15 @@ DesignReport CscMmssArchitecture::analyse(const LinkDelays& delays, bool with_de
   DesignReport r;
   r.architecture = name();
   r.theorem = "Ch 10, Eq (10.3)-(10.12) derived numerically (printed Eq 10.10-10.12 have index misprints)";
+  // Lyapunov certificate of the Taylor-delayed composite Ã (Eq 10.6) at the design delays, as
+  // Appendix B gives for Ch 11: with k > 1 its k − 1 marginal modes admit none, and the reason
+  // says so (the margin t* is ~0, not negative).
+  try {
+    r.theorem += ". " + design::lyapunov_certificate_text(design::lyapunov_lmi(design::csc_mmss_loop(P, g, 1.0).A),
+                                                          "Lyapunov LMI on Ã of Eq 10.6");
+  } catch (const design::DesignError& e) {
+    r.theorem += std::string(". No Lyapunov certificate: ") + e.what();
+  }
   for (int j = 0; j < k; ++j) {
     const auto& m = P.masters[static_cast<std::size_t>(j)];
     r.parameters.push_back({"a_m1_" + J(j), m.a1, "1/s²"});

@@ -96,15 +96,6 @@ std::vector<Quantity> gains_of(const design::CscMultilateralGains& g) {
   return q;
 }
 
-std::string matrix_text(const MatrixXd& M) {
-  std::string s = "[";
-  for (Eigen::Index r = 0; r < M.rows(); ++r) {
-    s += r ? "; " : "";
-    for (Eigen::Index c = 0; c < M.cols(); ++c) s += (c ? " " : "") + g6(M(r, c));
-  }
-  return s + "]";
-}
-
 }  // namespace
 
 std::unique_ptr<Architecture> make_csc_multilateral_architecture() {
@@ -378,13 +369,7 @@ DesignReport CscMultilateralArchitecture::analyse(const LinkDelays& delays, bool
                    (taylor ? "by the per-link Taylor model Eq (11.8)-(11.17)" : "discarded in the design") +
                    "; search: " + design_.search + (design_.complete ? " [complete]" : "") +
                    ". Chosen solution at the design delays: " + ch.stability.reason;
-  if (ch.stability.lmi) {
-    if (ch.stability.lmi->feasible && !ch.stability.lmi->X.empty())
-      th += ". Lyapunov certificate (Eq B.1) P = " + matrix_text(ch.stability.lmi->X[0]) + ", margin t* = " +
-            g6(ch.stability.lmi->margin);
-    else
-      th += ". No Lyapunov certificate (Eq B.1): " + ch.stability.lmi->reason;
-  }
+  if (ch.stability.lmi) th += ". " + design::lyapunov_certificate_text(*ch.stability.lmi, "Eq B.1");
   r.theorem = th;
   r.warnings = design_.warnings;
   if (gains_given_)

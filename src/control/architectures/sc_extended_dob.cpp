@@ -9,6 +9,7 @@
 
 #include "config/section.hpp"
 #include "control/loop_analysis.hpp"
+#include "design/lmi.hpp"
 #include "control/operator_law.hpp"
 
 namespace csc::control {
@@ -424,6 +425,15 @@ DesignReport ScExtendedDobArchitecture::analyse(const LinkDelays& delays, bool w
               (options_.delays == design::ScxDelayModel::Taylor ? "by the per-link Taylor model Eq (5.11)-(5.17)" : "ignored in the design") +
               "; search: " + design_.search + (design_.complete ? " [complete]" : "") +
               "; observer gains from (Eq 5.22 style) s^3 + c1 s^2 + c2 s + c3 on each nominal model";
+  // The thesis certifies Ch 5 by the eigenvalues of Ã; a Lyapunov matrix of the chosen
+  // solution's Taylor-delayed Ã (Eq 5.17, at the design link delays) is the certificate
+  // Appendix B gives for Ch 11, or the reason none exists.
+  try {
+    const auto L = design::sc_extended_dob_loop(params_, ch.gains, 1.0);
+    r.theorem += ". " + design::lyapunov_certificate_text(design::lyapunov_lmi(L.At), "Lyapunov LMI on Ã of Eq 5.17");
+  } catch (const design::DesignError& e) {
+    r.theorem += std::string(". No Lyapunov certificate: ") + e.what();
+  }
   r.warnings = design_.warnings;
   if (gains_given_) r.warnings.push_back("given gains: largest scaled residual of the design conditions " + g6(ch.residual));
 
