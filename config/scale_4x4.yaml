@@ -4,12 +4,15 @@
 # each slave weighting the masters differently (rows of α sum to 1), 0.1–0.3 s per link.
 # Gains: the solver's choice (stable first, then smallest gain norm), delays discarded.
 #   csc-design config/scale_4x4.yaml     csc-sim config/scale_4x4.yaml
-#   csc-launch config/scale_4x4.yaml     (12 processes)
-# Measured on the 2-core CI VM (Fast DDS, loopback): at 1 kHz the loops hold their rate
-# (999 Hz, 0.1 % overruns) but the 56 streams of 1 kHz samples take 1.9 of the 2 cores and
-# delivery falls behind by seconds, so the nodes declare their peers lost and ramp to zero
-# (exit 5), with or without shared memory; `--set trial.rate_hz=500` runs clean (every node
-# exit 0, latency p50 0.2–0.6 ms, overruns 0.02–0.04 %, 1.6 cores).
+#   csc-launch config/scale_4x4.yaml     (all 12 nodes in one process: runtime.processes below)
+#   bench/scale_trial                    (the three layouts side by side, as a table)
+# Measured on the 2-core CI VM (Fast DDS, loopback). One process per node
+# (--set runtime.processes=per_node): the loops hold their rate (999 Hz, 0.1 % overruns) but
+# the 56 streams of 1 kHz samples take 1.9 of the 2 cores and delivery falls behind by seconds,
+# so the nodes declare their peers lost and ramp to zero (exit 5), with or without shared
+# memory; it runs clean only at trial.rate_hz=500 (1.6 cores). All nodes in one process, one
+# participant with intraprocess delivery and a SCHED_FIFO sender thread: about 1 core, every
+# node exit 0, input latency p50 0.26 ms, p99 1.5 ms, even with two compilers running.
 trial:
   id: scale_4x4
   architecture: csc_multilateral
@@ -53,5 +56,9 @@ nodes:
   slave2: {device: {type: linear_joint_sim, plant: nominal, environment: {type: spring_damper, k_e: 20}}}
   slave3: {device: {type: linear_joint_sim, plant: nominal, environment: {type: spring_damper, k_e: 20}}}
   slave4: {device: {type: linear_joint_sim, plant: nominal, environment: {type: spring_damper, k_e: 20}}}
+
+runtime:
+  processes: per_host   # the 12 nodes share one process and one DDS participant
+  sender_priority: 70   # its one sender thread carries all 56 streams: SCHED_FIFO, below the loops (80)
 
 output: {dir: runs/scale_4x4}

@@ -1,7 +1,8 @@
-# Executables. Node processes: csc-master, csc-slave, csc-operator. Tools: csc-sim,
+# Executables. Node processes: csc-master, csc-slave, csc-operator, and csc-node (any nodes,
+# several in one process). Tools: csc-sim,
 # csc-design, csc-launch. They sit side by side: csc-launch starts the nodes from its own
 # directory.
-foreach(role master slave operator)
+foreach(role master slave operator node)
   add_executable(csc-${role} csc_${role}.cpp)
   target_link_libraries(csc-${role} PRIVATE csc_node)
 endforeach()

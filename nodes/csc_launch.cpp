@@ -1,5 +1,8 @@
-// csc-launch: starts every node of a trial as its own process, shows a live status line per
-// node, stops them at the end (or on Ctrl-C), gathers the recordings and prints a summary.
+// csc-launch: starts the nodes of a trial — each in its own process, or grouped by
+// runtime.processes / `process:` into processes that share a DDS participant; with --host only
+// the nodes of that host (a multi-host trial runs one csc-launch per machine) — shows a live
+// status line per node (remote nodes from their status), stops them at the end (or on Ctrl-C),
+// gathers the recordings and prints a summary of every node and link.
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -27,8 +30,10 @@ namespace {
 std::atomic<int> g_signal{0};
 extern "C" void on_signal(int sig) { g_signal.store(sig); }
 
+/// One process started here: a node, or several sharing a participant.
 struct Child {
-  std::string node;
+  std::string name;                ///< process name (the node's name when it runs alone)
+  std::vector<std::string> nodes;  ///< nodes it runs
   pid_t pid = -1;
   int exit_code = -1;  // -1 running
   std::string log;
@@ -95,9 +100,13 @@ int main(int argc, char** argv) {
   std::string output;
   bool plot = false, live = true;
   double extra_timeout = 30;
+  std::string host;
   app.add_option("--output", output, "directory for recordings and logs (default: the trial's output.dir)");
   app.add_flag("--plot", plot, "write a PNG of the run with scripts/plot");
   app.add_flag("!--no-live", live, "no live status lines");
+  app.add_option("--host", host,
+                 "start only the nodes whose `host:` is this (a multi-host trial: one csc-launch per machine); "
+                 "the others are shown from their status");
   app.add_option("--grace", extra_timeout, "seconds beyond duration + ready timeout before nodes are killed")
       ->check(CLI::Range(1.0, 3600.0));
   try {
@@ -113,6 +122,20 @@ int main(int argc, char** argv) {
                  args.trial.c_str());
     return csc::runtime::kExitConfig;
   }
+  // The processes this machine starts.
+  std::vector<const csc::runtime::ProcessGroup*> local;
+  for (const auto& g : trial->processes)
+    if (host.empty() || g.host == host) local.push_back(&g);
+  if (local.empty()) {
+    std::string hosts;
+    for (const auto& h : trial->hosts()) hosts += (hosts.empty() ? "" : ", ") + (h.empty() ? std::string("(none)") : h);
+    std::fprintf(stderr, "error: %s: no node has host '%s' (nodes.<name>.host); the trial's hosts: %s\n", args.trial.c_str(),
+                 host.c_str(), hosts.c_str());
+    return csc::runtime::kExitConfig;
+  }
+  std::vector<std::string> remote;  // nodes another machine runs
+  for (const auto& n : trial->nodes)
+    if (!host.empty() && n.host != host) remote.push_back(n.name);
   if (output.empty()) output = trial->output_dir;
   std::filesystem::create_directories(output);
   for (const auto& w : trial->report.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
@@ -125,7 +148,10 @@ int main(int argc, char** argv) {
   std::unique_ptr<csc::transport::Transport> transport;
   std::unique_ptr<csc::transport::ControlChannel> control;
   try {
-    transport = csc::runtime::make_network_transport(trial->network, "csc-" + trial->id + "-launcher");
+    // On this machine's interfaces: those of its first node (a multi-host trial's nodes list
+    // their own interfaces and peers).
+    const auto& net = host.empty() ? trial->network : trial->node(local.front()->nodes.front())->network;
+    transport = csc::runtime::make_network_transport(net, "csc-" + trial->id + "-launcher");
     control = transport->make_control_channel("launcher");
     control->on_status([&](const csc::transport::NodeStatus& s, std::int64_t) {
       std::lock_guard<std::mutex> l(mu);
@@ -139,20 +165,36 @@ int main(int argc, char** argv) {
   char run_for[64];
   if (trial->duration_s > 0) std::snprintf(run_for, sizeof run_for, "%g s", trial->duration_s);
   else std::snprintf(run_for, sizeof run_for, "until Ctrl-C");
-  std::printf("csc-launch: trial %s (%s), %zu nodes, %s, %s, fingerprint %s\n", trial->id.c_str(), trial->arch->name().c_str(),
-              trial->nodes.size(), run_for,
+  std::size_t local_nodes = 0;
+  for (const auto* g : local) local_nodes += g->nodes.size();
+  std::printf("csc-launch: trial %s (%s), %zu nodes in %zu processes%s%s, %s, %s, fingerprint %s\n", trial->id.c_str(),
+              trial->arch->name().c_str(), local_nodes, local.size(), host.empty() ? "" : " on host ", host.c_str(), run_for,
               transport->describe().c_str(), csc::runtime::fingerprint_hex(trial->fingerprint).c_str());
+  if (!remote.empty()) {
+    std::string r;
+    for (const auto& n : remote) r += (r.empty() ? "" : ", ") + n + " (" + trial->node(n)->host + ")";
+    std::printf("csc-launch: started on the other hosts: %s\n", r.c_str());
+  }
   const std::string dir = self_dir();
   std::vector<Child> children;
-  for (const auto& n : trial->nodes) {
-    std::vector<std::string> a{dir + "/csc-" + n.role, args.trial, "--node", n.name, "--output", output};
+  for (const auto* g : local) {
+    // A node alone runs as csc-<role> (its name in ps); a group as csc-node with every --node.
+    std::vector<std::string> a{dir + "/csc-" + (g->nodes.size() == 1 ? trial->node(g->nodes.front())->role : std::string("node")),
+                               args.trial};
+    for (const auto& n : g->nodes) {
+      a.push_back("--node");
+      a.push_back(n);
+    }
+    a.push_back("--output");
+    a.push_back(output);
     for (const auto& o : args.overrides) {
       a.push_back("--set");
       a.push_back(o);
     }
     Child c;
-    c.node = n.name;
-    c.log = output + "/" + n.name + ".log";
+    c.name = g->name;
+    c.nodes = g->nodes;
+    c.log = output + "/" + g->name + ".log";
     c.pid = spawn(a, c.log);
     children.push_back(c);
   }
@@ -194,7 +236,7 @@ int main(int argc, char** argv) {
     if (stopping && !killed && now - stop_at > std::chrono::seconds(5)) {
       for (auto& c : children)
         if (c.exit_code < 0) {
-          std::fprintf(stderr, "csc-launch: %s (pid %d) did not stop: SIGKILL\n", c.node.c_str(), c.pid);
+          std::fprintf(stderr, "csc-launch: %s (pid %d) did not stop: SIGKILL\n", c.name.c_str(), c.pid);
           kill(c.pid, SIGKILL);
         }
       killed = true;
@@ -204,23 +246,44 @@ int main(int argc, char** argv) {
       std::lock_guard<std::mutex> l(mu);
       if (tty && printed_lines) std::printf("\033[%dA", printed_lines);
       printed_lines = 0;
-      for (const auto& c : children) {
-        auto it = status.find(c.node);
+      auto show = [&](const std::string& node, const char* absent, const char* where) {
+        auto it = status.find(node);
         if (it == status.end()) {
-          std::printf("%s  %-9s %-10s\n", tty ? "\033[K" : "", c.node.c_str(), c.exit_code >= 0 ? "exited" : "starting");
+          std::printf("%s  %-9s %-10s%s\n", tty ? "\033[K" : "", node.c_str(), absent, where);
         } else {
           const auto& s = it->second;
-          std::printf("%s  %-9s %-10s t=%7.2fs %8.2f Hz overruns %-5llu latency %6.3f ms  x=%-+10.5f %s\n",
-                      tty ? "\033[K" : "", c.node.c_str(), state_name(s.state), s.trial_time_s, s.rate_hz,
+          std::printf("%s  %-9s %-10s t=%7.2fs %8.2f Hz overruns %-5llu latency %6.3f ms  x=%-+10.5f %s%s\n",
+                      tty ? "\033[K" : "", node.c_str(), state_name(s.state), s.trial_time_s, s.rate_hz,
                       static_cast<unsigned long long>(s.overruns), s.latency_ms, s.position.empty() ? 0.0 : s.position[0],
-                      s.message.c_str());
+                      s.message.c_str(), where);
         }
         ++printed_lines;
-      }
+      };
+      for (const auto& c : children)
+        for (const auto& n : c.nodes) show(n, c.exit_code >= 0 ? "exited" : "starting", "");
+      for (const auto& n : remote) show(n, "not seen", "  (remote)");
       if (!tty) printed_lines = 0;
       std::fflush(stdout);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  // Remote nodes: what their last status said (their recordings stay on their machine).
+  std::map<std::string, std::string> elsewhere;
+  {
+    std::lock_guard<std::mutex> l(mu);
+    for (const auto& n : remote) {
+      auto it = status.find(n);
+      char b[512];
+      if (it == status.end())
+        std::snprintf(b, sizeof b, "(on host %s: never seen)", trial->node(n)->host.c_str());
+      else
+        std::snprintf(b, sizeof b, "(on host %s, last status: %s, t=%.2f s, %llu ticks, %.2f Hz, overruns %llu, latency p50 %.3f ms%s%s)",
+                      trial->node(n)->host.c_str(), state_name(it->second.state), it->second.trial_time_s,
+                      static_cast<unsigned long long>(it->second.ticks), it->second.rate_hz,
+                      static_cast<unsigned long long>(it->second.overruns), it->second.latency_ms,
+                      it->second.message.empty() ? "" : "; ", it->second.message.c_str());
+      elsewhere[n] = b;
+    }
   }
   control.reset();
   transport.reset();
@@ -228,13 +291,15 @@ int main(int argc, char** argv) {
   int worst = 0;
   std::printf("\n");
   for (const auto& c : children) {
-    std::printf("  %-9s exit %d  log %s\n", c.node.c_str(), c.exit_code, c.log.c_str());
+    std::string nodes;
+    for (const auto& n : c.nodes) nodes += (nodes.empty() ? "" : "+") + n;
+    std::printf("  %-9s exit %d  log %s\n", nodes.c_str(), c.exit_code, c.log.c_str());
     if (c.exit_code != 0) {
       std::printf("%s", tail(c.log, 8).c_str());
       worst = std::max(worst, c.exit_code);
     }
   }
-  std::printf("%s", csc::runtime::format_trial_summary(*trial, output).c_str());
+  std::printf("%s", csc::runtime::format_trial_summary(*trial, output, 1.0, elsewhere).c_str());
   if (plot) {
     const std::string cmd = std::string("'") + CSC_PLOT_SCRIPT + "' '" + output + "'";
     if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: plotting failed (%s)\n", cmd.c_str());

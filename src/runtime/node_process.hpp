@@ -21,6 +21,9 @@ enum ExitCode : int {
 struct NodeOptions {
   std::string trial_path;
   std::string node;                    ///< node name (= role for bilateral trials)
+  /// Several nodes to run in this process on one shared DDS participant, each with its own
+  /// loop thread, device and recording (overrides `node` when not empty).
+  std::vector<std::string> nodes;
   std::vector<std::string> overrides;  ///< --set
   std::string output_dir;              ///< "" = the trial's output.dir
   std::string log_level = "info";

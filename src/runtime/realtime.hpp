@@ -11,6 +11,10 @@ struct RealtimeSettings {
   bool sched_fifo = true;    ///< SCHED_FIFO for the loop thread
   int priority = 80;         ///< SCHED_FIFO priority, 1..99
   int cpu = -1;              ///< pin the loop thread to this CPU (-1: no pinning)
+  /// SCHED_FIFO priority of the DDS sender thread (0: SCHED_OTHER). Worth it when several
+  /// nodes share a process and its one sender carries all their streams next to CPU hogs;
+  /// costs latency on a 2-vCPU VM otherwise (see FastDdsTransport::set_sender_priority).
+  int sender_priority = 0;
 };
 
 struct RealtimeReport {

@@ -2,6 +2,7 @@
 
 #include "config/number_text.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cstdio>
 #include <stdexcept>
@@ -36,6 +37,24 @@ TrialNode* Trial::node(const std::string& name) {
   return nullptr;
 }
 
+bool same_network_settings(const transport::NetworkSettings& a, const transport::NetworkSettings& b) {
+  return a.backend == b.backend && a.domain == b.domain && a.partition == b.partition && a.interfaces == b.interfaces &&
+         a.peers == b.peers && a.shared_memory == b.shared_memory;
+}
+
+const ProcessGroup* Trial::process(const std::string& name) const {
+  for (const auto& p : processes)
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+std::vector<std::string> Trial::hosts() const {
+  std::vector<std::string> h;
+  for (const auto& n : nodes)
+    if (std::find(h.begin(), h.end(), n.host) == h.end()) h.push_back(n.host);
+  return h;
+}
+
 namespace {
 
 using config::g17;
@@ -62,6 +81,42 @@ transport::NetworkSettings read_network(const config::Section& n, const transpor
   ns.shared_memory = n.boolean_or("shared_memory", base.shared_memory, {"Fast DDS shared-memory transport (same host only)"});
   if (ns.interfaces.empty()) n.fail("interfaces", "expected at least one address");
   return ns;
+}
+
+
+/// Puts `n` into its process group: the one its `process:` key names (checked to agree on
+/// host and network), else one per node, or per host and network settings with
+/// runtime.processes: per_host.
+void assign_process(Trial& t, TrialNode& n, const config::Section& ns, bool per_host) {
+  const bool named = !n.process.empty();
+  if (!named && !per_host) n.process = n.name;
+  if (!named && per_host) {
+    // The first group of this host whose nodes have the same network settings, else a new one.
+    for (const auto& g : t.processes)
+      if (g.host == n.host && g.name.rfind("host-", 0) == 0 && same_network_settings(t.node(g.nodes.front())->network, n.network)) {
+        n.process = g.name;
+        break;
+      }
+    if (n.process.empty()) {
+      const std::string base = "host-" + (n.host.empty() ? std::string("local") : n.host);
+      n.process = base;
+      for (int k = 2; t.process(n.process); ++k) n.process = base + "-" + std::to_string(k);
+    }
+  }
+  for (auto& g : t.processes) {
+    if (g.name != n.process) continue;
+    const TrialNode* first = t.node(g.nodes.front());
+    if (g.host != n.host)
+      ns.fail(named ? "process" : "host", "expected the host of the other nodes of process '" + g.name + "' (\"" + g.host +
+                                              "\", node " + g.nodes.front() + "), got \"" + n.host + "\"");
+    if (first && !same_network_settings(first->network, n.network))
+      ns.fail(named ? "process" : "network",
+              "nodes of one process share one DDS participant: expected the network settings of node " + g.nodes.front() +
+                  " (process '" + g.name + "')");
+    g.nodes.push_back(n.name);
+    return;
+  }
+  t.processes.push_back(ProcessGroup{n.process, n.host, {n.name}});
 }
 
 }  // namespace
@@ -144,11 +199,15 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     if (auto n = top.optional_section("network", {"DDS settings of every node"})) t->network = read_network(*n, base);
     else t->network = base;
   }
+  bool processes_per_host = false;
   if (auto r = top.optional_section("runtime", {"real-time settings of the node loops"})) {
     t->realtime.lock_memory = r->boolean_or("lock_memory", true, {"mlockall the node processes"});
     t->realtime.sched_fifo = r->boolean_or("sched_fifo", true, {"SCHED_FIFO loop threads (fallback with a warning)"});
     t->realtime.priority = static_cast<int>(r->integer_or("priority", 80, {"", 1, 99, false, "SCHED_FIFO priority"}));
     t->realtime.cpu = static_cast<int>(r->integer_or("cpu", -1, {"", -1, 1023, false, "pin loop threads to this CPU"}));
+    t->realtime.sender_priority = static_cast<int>(r->integer_or(
+        "sender_priority", 0,
+        {"", 0, 99, false, "SCHED_FIFO priority of the DDS sender thread (0: SCHED_OTHER); for processes of several nodes"}));
     const std::string pol = r->choice_or("overrun_policy", "skip", {"skip", "catch_up", "stop"},
                                          {"what an overrun does to the missed deadlines"});
     t->overrun = pol == "skip" ? OverrunPolicy::Skip : pol == "catch_up" ? OverrunPolicy::CatchUp : OverrunPolicy::Stop;
@@ -156,6 +215,10 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
                                      {"offset node i's deadlines by i·period/nodes so co-located loops do not collide"});
     t->start_delay_s = r->number_or("start_delay_s", 0.5, {"s", 0.15, 10, false, "start lead after the start command"});
     t->ready_timeout_s = r->number_or("ready_timeout_s", 20, {"s", 1, 600, false, "wait for peers at most this long"});
+    processes_per_host =
+        r->choice_or("processes", "per_node", {"per_node", "per_host"},
+                     {"csc-launch: one process per node, or one per host for the nodes with equal network settings "
+                      "(they share a DDS participant); a node's `process:` key overrides"}) == "per_host";
   }
   if (auto o = top.optional_section("output", {"where recordings go"}))
     t->output_dir = o->text_or("dir", "runs/" + t->id, {"directory of recordings and summaries"});
@@ -181,6 +244,11 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
       n.network = read_network(*nn, t->network);
     else
       n.network = t->network;
+    n.host = ns.text_or("host", "", {"machine this node runs on (csc-launch --host starts only that host's nodes)"});
+    if (!n.host.empty()) check_identifier(ns, "host", n.host);
+    n.process = ns.text_or("process", "", {"process to run in with the other nodes naming it (one DDS participant)"});
+    if (!n.process.empty()) check_identifier(ns, "process", n.process);
+    assign_process(*t, n, ns, processes_per_host);
     n.spec.name = n.name;
     n.spec.role = r.role;
     n.spec.index = index++;

@@ -28,6 +28,17 @@ struct TrialNode {
   std::unique_ptr<control::NodeLaw> law;
   NodeSpec spec;      ///< ports (with delays), safety, fingerprint; incarnation set at start
   transport::NetworkSettings network;  ///< the trial's network: with this node's overrides
+  std::string host;     ///< machine the node runs on (`nodes.<n>.host`; "" = any): csc-launch --host
+  std::string process;  ///< name of the process the node runs in (see ProcessGroup)
+};
+
+/// Nodes that run in one process, sharing one DDS participant (one sender thread, local
+/// delivery between them). The control code is the same; only fewer processes and
+/// participants compete for the cores (what a 2-core machine needs for a 4 × 4 trial at 1 kHz).
+struct ProcessGroup {
+  std::string name;                ///< process name: the node's name when it runs alone
+  std::string host;                ///< host of every node of the group
+  std::vector<std::string> nodes;  ///< node names, in trial order
 };
 
 struct Trial {
@@ -48,6 +59,9 @@ struct Trial {
   bool stagger_loops = true;         ///< spread co-located node loops over the period (see loop_phase_ns)
   double start_delay_s = 0.5;        ///< nodes start this long after the start command arrives
   double ready_timeout_s = 20;       ///< how long a node waits for its peers
+  /// How nodes map to processes (runtime.processes): one per node, or one per host (nodes with
+  /// equal network settings); a node's `process:` key names its group explicitly.
+  std::vector<ProcessGroup> processes;
   std::string output_dir;            ///< recordings and summaries (deployment, not fingerprinted)
   std::uint64_t fingerprint = 0;     ///< hash of control parameters, gains, rate, links, safety
   std::string canonical;             ///< the text hashed into the fingerprint
@@ -55,6 +69,10 @@ struct Trial {
 
   /// Node by name, or nullptr.
   TrialNode* node(const std::string& name);
+  /// Process group by name, or nullptr.
+  const ProcessGroup* process(const std::string& name) const;
+  /// Names of the hosts the nodes name ("" for nodes without a host), in trial order.
+  std::vector<std::string> hosts() const;
   /// Offset of node `index`'s deadlines from the common start: index · period / nodes when
   /// `stagger_loops`. Loops of nodes sharing a machine would otherwise wake at the same
   /// instant and queue behind each other on the cores (measured here: p99 period error 1.6×
@@ -71,6 +89,9 @@ struct LoadOptions {
 };
 std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std::string>& overrides,
                                   const LoadOptions& options = {});
+
+/// True when two nodes may share one DDS participant (every network setting equal).
+bool same_network_settings(const transport::NetworkSettings& a, const transport::NetworkSettings& b);
 
 /// 64-bit FNV-1a of `text`, as 16 hex digits when printed with fingerprint_hex.
 std::uint64_t fnv1a64(const std::string& text) noexcept;

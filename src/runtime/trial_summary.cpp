@@ -20,7 +20,8 @@ std::string num(double v, const char* fmt = "%.5g") {
 std::string pad(const std::string& s, std::size_t w) { return s.size() >= w ? s : s + std::string(w - s.size(), ' '); }
 }  // namespace
 
-std::string format_trial_summary(const Trial& trial, const std::string& dir, double window_s) {
+std::string format_trial_summary(const Trial& trial, const std::string& dir, double window_s,
+                                 const std::map<std::string, std::string>& elsewhere) {
   std::string out;
   char line[512];
   std::snprintf(line, sizeof line, "trial %s (%s), fingerprint %s, recordings in %s\n", trial.id.c_str(),
@@ -35,6 +36,10 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
   for (const auto& n : trial.nodes) {
     out += "  " + pad(n.name, 10);
     const std::string path = dir + "/" + n.name + ".csv";
+    if (auto e = elsewhere.find(n.name); e != elsewhere.end()) {
+      out += e->second + "\n";
+      continue;
+    }
     if (!std::filesystem::exists(path)) {
       out += "(no recording)\n";
       continue;
@@ -66,6 +71,10 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
   for (const auto& n : trial.nodes) {
     const std::string path = dir + "/" + n.name + ".summary.yaml";
     out += "  " + pad(n.name, 10);
+    if (auto e = elsewhere.find(n.name); e != elsewhere.end()) {
+      out += e->second + "\n";
+      continue;
+    }
     if (!std::filesystem::exists(path)) {
       out += "(no summary: the node did not finish)\n";
       continue;

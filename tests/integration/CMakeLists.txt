@@ -1,18 +1,18 @@
 # Integration tests: real processes over DDS on loopback. Serial, with wide time bounds.
 add_executable(test_dds_trial test_dds_trial.cpp)
 target_link_libraries(test_dds_trial PRIVATE csc_test_deps)
-add_dependencies(test_dds_trial csc-launch csc-master csc-slave csc-operator csc-sim csc-design)
+add_dependencies(test_dds_trial csc-launch csc-node csc-master csc-slave csc-operator csc-sim csc-design)
 gtest_discover_tests(test_dds_trial DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
 
 add_executable(test_dds_architectures test_dds_architectures.cpp)
 target_link_libraries(test_dds_architectures PRIVATE csc_test_deps)
-add_dependencies(test_dds_architectures csc-launch csc-master csc-slave csc-operator csc-sim)
+add_dependencies(test_dds_architectures csc-launch csc-node csc-master csc-slave csc-operator csc-sim)
 gtest_discover_tests(test_dds_architectures DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
 
 add_executable(test_multihost test_multihost.cpp)
 target_link_libraries(test_multihost PRIVATE csc_test_deps)
-add_dependencies(test_multihost csc-master csc-slave csc-operator csc-sim)
+add_dependencies(test_multihost csc-launch csc-node csc-master csc-slave csc-operator csc-sim)
 gtest_discover_tests(test_multihost DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)

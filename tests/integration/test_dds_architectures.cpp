@@ -1,6 +1,7 @@
 // Every architecture runs over DDS with the same code as offline: one scenario per architecture
 // is started by csc-launch, one process per node (Fast DDS, loopback), and every slave's
-// positions follow csc-sim's on the same file.
+// positions follow csc-sim's on the same file. The multilateral ones run again with every node
+// in one process sharing one participant (runtime.processes: per_host), on both DDS stacks.
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
@@ -40,16 +41,20 @@ constexpr double kQubeEncoderCount_rad = 2 * M_PI / 2048;  ///< Qube-Servo 2 enc
 
 }  // namespace
 
-TEST_P(DdsArchitecture, OneProcessPerNodeFollowsTheOfflineSimulation) {
-  const Scenario sc = GetParam();
+namespace {
+
+/// Runs `sc` with csc-launch (plus `extra` overrides) and csc-sim, and compares every slave.
+/// `processes`: how many processes the launcher must report having started (0: one per node).
+void follows_offline_simulation(const Scenario& sc, const std::vector<std::string>& extra, std::size_t processes,
+                                const std::string& tag) {
   test::Leftovers guard;
-  test::TempDir dir(std::string("dds-") + sc.architecture + "-" + std::filesystem::path(sc.file).stem().string());
-  const test::Isolation iso(10 + static_cast<int>(std::hash<std::string>{}(sc.file) % 40));
+  test::TempDir dir(std::string("dds-") + tag + sc.architecture + "-" + std::filesystem::path(sc.file).stem().string());
+  const test::Isolation iso(10 + static_cast<int>(std::hash<std::string>{}(tag + sc.file) % 40));
   const std::string trial = test::source_path(std::string("config/") + sc.file);
   const auto sets = test::cat(iso.sets(), {"--set", "trial.duration_s=" + std::to_string(kDuration_s)});
 
-  const auto launch = test::run(test::cat({exe("csc-launch"), trial, "--output", dir / "dds", "--no-live"}, sets), 120s,
-                                dir / "launch.out");
+  const auto launch = test::run(test::cat(test::cat({exe("csc-launch"), trial, "--output", dir / "dds", "--no-live"}, sets), extra),
+                                120s, dir / "launch.out");
   std::printf("%s\n", launch.output.c_str());
   ASSERT_FALSE(launch.timed_out);
   ASSERT_EQ(launch.exit_code, 0) << launch.output;
@@ -68,6 +73,10 @@ TEST_P(DdsArchitecture, OneProcessPerNodeFollowsTheOfflineSimulation) {
     if (e.path().extension() == ".csv") nodes.push_back(e.path().stem().string());
   std::sort(nodes.begin(), nodes.end());
   ASSERT_GE(nodes.size(), 3u) << "csc-sim wrote fewer than three recordings";
+  if (processes == 0) processes = nodes.size();  // one per node
+  EXPECT_NE(launch.output.find(std::to_string(nodes.size()) + " nodes in " + std::to_string(processes) + " processes"),
+            std::string::npos)
+      << "the launcher did not start " << nodes.size() << " nodes in " << processes << " processes";
   std::size_t slaves = 0, compared = 0;
   for (const auto& n : nodes) {
     ASSERT_TRUE(std::filesystem::exists(dir / ("dds/" + n + ".summary.yaml"))) << "node " << n << " did not run over DDS";
@@ -103,6 +112,13 @@ TEST_P(DdsArchitecture, OneProcessPerNodeFollowsTheOfflineSimulation) {
   EXPECT_GE(compared, slaves) << "a slave's recording has no x_s1 column";
 }
 
+}  // namespace
+
+TEST_P(DdsArchitecture, OneProcessPerNodeFollowsTheOfflineSimulation) {
+  const Scenario sc = GetParam();
+  follows_offline_simulation(sc, {}, 0, "");
+}
+
 INSTANTIATE_TEST_SUITE_P(Bilateral, DdsArchitecture,
                          ::testing::Values(Scenario{"sc_standard", "ch3_sc_standard.yaml"}, Scenario{"sc_eso", "ch3_sim.yaml"},
                                            Scenario{"rbfnn", "ch3_rbfnn_compare.yaml"},
@@ -121,5 +137,30 @@ INSTANTIATE_TEST_SUITE_P(Multilateral, DdsArchitecture,
                          [](const auto& info) {
                            std::string n = std::string(info.param.architecture) + "_" + info.param.file;
                            for (auto& c : n) if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return n;
+                         });
+
+// Several nodes in one process, sharing one participant (and its sender thread), with the
+// same control code: the launcher starts one csc-node for all of them (per_host), and the
+// trajectories still follow csc-sim. Fast DDS hands samples over inside the process
+// (intraprocess delivery), Cyclone DDS delivers locally by itself.
+class SharedProcess : public ::testing::TestWithParam<std::tuple<Scenario, const char*>> {};
+
+TEST_P(SharedProcess, NodesSharingOneParticipantFollowTheOfflineSimulation) {
+  const auto& [sc, backend] = GetParam();
+  follows_offline_simulation(sc, {"--set", "runtime.processes=per_host", "--set", std::string("network.backend=") + backend}, 1,
+                             std::string("shared-") + backend + "-");
+}
+
+INSTANTIATE_TEST_SUITE_P(Multilateral, SharedProcess,
+                         ::testing::Combine(::testing::Values(Scenario{"csc_multilateral", "ch11_2x2.yaml", 2},
+                                                              Scenario{"csc_mmss", "ch10_3x1.yaml", 1}),
+                                            ::testing::Values("fastdds", "cyclonedds")),
+                         [](const auto& info) {
+                           std::string n = std::string(std::get<0>(info.param).architecture) + "_" +
+                                           std::filesystem::path(std::get<0>(info.param).file).stem().string() + "_" +
+                                           std::get<1>(info.param);
+                           for (auto& c : n)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
                            return n;
                          });

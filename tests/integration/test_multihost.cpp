@@ -190,3 +190,71 @@ TEST(MultiHost, NodesInTwoNamespacesOverVethMatchTheOfflineSimulation) {
   EXPECT_EQ(out.find(ns_names[0]), std::string::npos) << out;
   EXPECT_EQ(out.find(ns_names[1]), std::string::npos) << out;
 }
+
+// The same two hosts, run as users run them: one csc-launch per machine with --host, starting
+// only that host's nodes (host A's operator and master in one process sharing a participant,
+// runtime.processes: per_host), each launcher's summary covering the other host's node from its
+// status. The slave's recording (on host B) still matches csc-sim.
+TEST(MultiHost, OneLauncherPerHostStartsOnlyItsNodes) {
+  test::Leftovers guard;
+  test::TempDir dir("multihost-launch");
+  VethPair net(dir.path());
+  ASSERT_TRUE(net.ok()) << "cannot build the namespaces (needs root and veth): " << net.error();
+  const test::Isolation iso(11);
+  std::vector<std::string> sets =
+      test::cat(iso.sets(), {"--set", "trial.duration_s=" + std::to_string(kDuration_s), "--set", "runtime.ready_timeout_s=30",
+                             "--set", "runtime.processes=per_host"});
+  for (const char* n : {"operator", "master"})
+    sets = test::cat(sets, {"--set", std::string("nodes.") + n + ".host=a", "--set",
+                            std::string("nodes.") + n + ".network.interfaces=[" + net.addr(0) + "]", "--set",
+                            std::string("nodes.") + n + ".network.peers=[" + net.addr(1) + "]"});
+  sets = test::cat(sets, {"--set", "nodes.slave.host=b", "--set", "nodes.slave.network.interfaces=[" + net.addr(1) + "]", "--set",
+                          "nodes.slave.network.peers=[" + net.addr(0) + "]"});
+
+  const std::uint64_t rx0 = net.rx_packets(1);
+  pid_t pid[2];
+  for (int h = 0; h < 2; ++h)
+    pid[h] = test::spawn_tagged(test::cat({"/bin/ip", "netns", "exec", net.ns(h), exe("csc-launch"), kTrial, "--host",
+                                           h ? "b" : "a", "--output", dir / (h ? "b" : "a"), "--no-live"},
+                                          sets),
+                                dir / (h ? "b.out" : "a.out"));
+  std::string out[2];
+  for (int h = 0; h < 2; ++h) {
+    const int code = test::wait_or_kill(pid[h], 120s);
+    std::ifstream f(dir / (h ? "b.out" : "a.out"));
+    out[h] = std::string((std::istreambuf_iterator<char>(f)), {});
+    std::printf("--- launcher on host %c:\n%s\n", h ? 'b' : 'a', out[h].c_str());
+    EXPECT_EQ(code, 0) << "launcher " << h;
+  }
+  guard.expect_none();
+  EXPECT_GT(net.rx_packets(1) - rx0, static_cast<std::uint64_t>(1000 * kDuration_s)) << "the master's samples did not cross the veth";
+  // Each launcher started its own nodes only: host A one process for operator and master.
+  EXPECT_NE(out[0].find("2 nodes in 1 processes on host a"), std::string::npos);
+  EXPECT_NE(out[1].find("1 nodes in 1 processes on host b"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir / "a/master.summary.yaml") && std::filesystem::exists(dir / "a/operator.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "a/slave.csv")) << "host A ran the slave";
+  EXPECT_TRUE(std::filesystem::exists(dir / "b/slave.summary.yaml"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "b/master.csv")) << "host B ran the master";
+  // ... and its summary covers the other host's nodes from their last status.
+  EXPECT_NE(out[0].find("(on host b, last status: done"), std::string::npos) << "host A's summary lacks the slave";
+  EXPECT_NE(out[1].find("(on host a, last status: done"), std::string::npos) << "host B's summary lacks the master";
+  for (const char* n : {"master", "slave"}) {
+    const YAML::Node s = YAML::LoadFile(dir / (std::string(n[0] == 'm' ? "a/" : "b/") + n + ".summary.yaml"));
+    EXPECT_EQ(s["exit_code"].as<int>(), 0) << n;
+  }
+
+  const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const auto dds = runtime::read_recording(dir / "b/slave.csv");
+  const auto off = runtime::read_recording(dir / "sim/slave.csv");
+  double lo = 1e300, hi = -1e300, worst = 0;
+  for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
+    const double v = off.at("x_s1", t);
+    lo = std::min(lo, v), hi = std::max(hi, v);
+    worst = std::max(worst, std::abs(dds.at("x_s1", t) - v));
+  }
+  std::printf("launchers on two hosts: x_s1 largest deviation from csc-sim %.3g (%.2f %% of its range %.3g)\n", worst,
+              100 * worst / (hi - lo), hi - lo);
+  EXPECT_GT(hi - lo, 1e-3);
+  EXPECT_LE(worst, 0.03 * (hi - lo) + 1e-4);
+}

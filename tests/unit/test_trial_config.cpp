@@ -20,13 +20,14 @@ std::string base_text() {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-// Replaces the first occurrence of `from` in the base trial.
-std::string edit(const std::string& from, const std::string& to) {
-  std::string s = base_text();
+// Replaces the first occurrence of `from` in `s`.
+std::string edit_text(std::string s, const std::string& from, const std::string& to) {
   const auto at = s.find(from);
-  if (at == std::string::npos) throw std::runtime_error("edit: '" + from + "' not in the base trial");
+  if (at == std::string::npos) throw std::runtime_error("edit: '" + from + "' not in the trial text");
   return s.replace(at, from.size(), to);
 }
+// Replaces the first occurrence of `from` in the base trial.
+std::string edit(const std::string& from, const std::string& to) { return edit_text(base_text(), from, to); }
 
 int line_of(const std::string& text, const std::string& needle) {
   const auto at = text.find(needle);
@@ -63,6 +64,19 @@ std::vector<BadCase> bad_cases() {
       {"bad_yaml", edit("  q: 6\n", "  q: [6\n"), "", "", "invalid YAML"},
       {"bad_trial_id", edit("id: ch6_nodelay", "id: \"a b\""), "trial.id", "id: \"a b\"", "letters, digits"},
       {"missing_operator_force", edit("    force: {from: sensor}\n", ""), "nodes.operator.force", "", "missing"},
+      // Nodes of one process share one DDS participant: same host, same network settings.
+      {"process_with_other_network",
+       edit_text(edit("  master:\n    device: {type: linear_joint_sim, plant: nominal}\n",
+                      "  master:\n    process: both\n    device: {type: linear_joint_sim, plant: nominal}\n"),
+                 "  slave:\n", "  slave:\n    process: both\n    network: {domain: 3}\n"),
+       "nodes.slave.process", "process: both\n    network", "network settings of node master"},
+      {"process_on_two_hosts",
+       edit_text(edit("  master:\n    device: {type: linear_joint_sim, plant: nominal}\n",
+                      "  master:\n    process: both\n    host: a\n    device: {type: linear_joint_sim, plant: nominal}\n"),
+                 "  slave:\n", "  slave:\n    host: b\n    process: both\n"),
+       "nodes.slave.process", "process: both\n    device:\n      type", "host of the other nodes"},
+      {"bad_host_name", edit("  slave:\n", "  slave:\n    host: \"a b\"\n"), "nodes.slave.host", "host: \"a b\"", "letters"},
+      {"bad_processes_mode", base_text() + "runtime: {processes: per_core}\n", "runtime.processes", "per_core", "per_host"},
   };
 }
 
@@ -92,6 +106,35 @@ TEST(TrialConfig, BadFilesNameFileLineAndKey) {
       EXPECT_NE(std::string(e.what()).find(c.problem), std::string::npos) << c.name << ": " << e.what();
     }
   }
+}
+
+// Which nodes share a process: one each by default; per_host groups the nodes of each host that
+// have equal network settings (a node on another DDS stack gets its own); `process:` names a
+// group explicitly. Deployment only: the fingerprint does not change.
+TEST(TrialConfig, NodesAreGroupedIntoProcesses) {
+  const std::string f = test::source_path("config/ch6_nodelay.yaml");
+  const auto names = [](const runtime::Trial& t) {
+    std::vector<std::string> v;
+    for (const auto& g : t.processes) {
+      std::string s = g.name + "=";
+      for (const auto& n : g.nodes) s += n + ",";
+      v.push_back(s);
+    }
+    return v;
+  };
+  const auto one_each = runtime::load_trial(f, {});
+  EXPECT_EQ(names(*one_each), (std::vector<std::string>{"operator=operator,", "master=master,", "slave=slave,"}));
+  const auto per_host = runtime::load_trial(f, {"runtime.processes=per_host"});
+  EXPECT_EQ(names(*per_host), (std::vector<std::string>{"host-local=operator,master,slave,"}));
+  EXPECT_EQ(per_host->fingerprint, one_each->fingerprint);
+  // Two hosts, and a Cyclone DDS node that cannot share the Fast DDS participant of its host.
+  const auto two_hosts = runtime::load_trial(
+      f, {"runtime.processes=per_host", "nodes.operator.host=a", "nodes.master.host=a", "nodes.slave.host=b",
+          "nodes.operator.network.backend=cyclonedds"});
+  EXPECT_EQ(names(*two_hosts), (std::vector<std::string>{"host-a=operator,", "host-a-2=master,", "host-b=slave,"}));
+  EXPECT_EQ(two_hosts->hosts(), (std::vector<std::string>{"a", "b"}));
+  const auto named = runtime::load_trial(f, {"nodes.operator.process=hand", "nodes.master.process=hand"});
+  EXPECT_EQ(names(*named), (std::vector<std::string>{"hand=operator,master,", "slave=slave,"}));
 }
 
 TEST(TrialConfig, OverridesAreCheckedLikeTheFile) {
