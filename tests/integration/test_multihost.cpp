@@ -31,6 +31,24 @@ constexpr int kHostBClockAhead_s = 3600;  ///< host B's CLOCK_MONOTONIC minus ho
 
 std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
 
+/// The slave's x_s1 over DDS within 3 % of its range (+1e-4) of csc-sim's on the same file (the
+/// runs differ only by when samples become visible, < 1 ms of a period); the range must be
+/// non-trivial, or the comparison would be vacuous.
+void expect_slave_follows_sim(const std::string& dds_csv, const std::string& sim_csv, const char* what) {
+  const auto dds = runtime::read_recording(dds_csv);
+  const auto off = runtime::read_recording(sim_csv);
+  double lo = 1e300, hi = -1e300, worst = 0;
+  for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
+    const double v = off.at("x_s1", t);
+    lo = std::min(lo, v), hi = std::max(hi, v);
+    worst = std::max(worst, std::abs(dds.at("x_s1", t) - v));
+  }
+  std::printf("%s: x_s1 largest deviation from csc-sim %.3g (%.2f %% of its range %.3g)\n", what, worst, 100 * worst / (hi - lo),
+              hi - lo);
+  EXPECT_GT(hi - lo, 1e-3);
+  EXPECT_LE(worst, 0.03 * (hi - lo) + 1e-4);
+}
+
 /// Runs a command to completion (bounded); its exit code.
 int sh(const std::vector<std::string>& argv, const std::string& log, std::string* output = nullptr) {
   const auto r = test::run(argv, 20s, log);
@@ -143,18 +161,7 @@ TEST(MultiHost, NodesInTwoNamespacesOverVethMatchTheOfflineSimulation) {
 
     const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
     ASSERT_EQ(sim.exit_code, 0) << sim.output;
-    const auto dds = runtime::read_recording(dir / "dds/slave.csv");
-    const auto off = runtime::read_recording(dir / "sim/slave.csv");
-    double lo = 1e300, hi = -1e300, worst = 0;
-    for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
-      const double v = off.at("x_s1", t);
-      lo = std::min(lo, v), hi = std::max(hi, v);
-      worst = std::max(worst, std::abs(dds.at("x_s1", t) - v));
-    }
-    std::printf("two hosts: x_s1 largest deviation from csc-sim %.3g (%.2f %% of its range %.3g)\n", worst,
-                100 * worst / (hi - lo), hi - lo);
-    EXPECT_GT(hi - lo, 1e-3);
-    EXPECT_LE(worst, 0.03 * (hi - lo) + 1e-4);
+    expect_slave_follows_sim(dir / "dds/slave.csv", dir / "sim/slave.csv", "two hosts");
     // The slave measured its link to the other host by round trips (echoed stamps).
     const YAML::Node s = YAML::LoadFile(dir / "dds/slave.summary.yaml");
     const double rtt = s["inputs"]["master_composite"]["rtt_ms"]["p50"].as<double>();
@@ -245,16 +252,5 @@ TEST(MultiHost, OneLauncherPerHostStartsOnlyItsNodes) {
 
   const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
-  const auto dds = runtime::read_recording(dir / "b/slave.csv");
-  const auto off = runtime::read_recording(dir / "sim/slave.csv");
-  double lo = 1e300, hi = -1e300, worst = 0;
-  for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
-    const double v = off.at("x_s1", t);
-    lo = std::min(lo, v), hi = std::max(hi, v);
-    worst = std::max(worst, std::abs(dds.at("x_s1", t) - v));
-  }
-  std::printf("launchers on two hosts: x_s1 largest deviation from csc-sim %.3g (%.2f %% of its range %.3g)\n", worst,
-              100 * worst / (hi - lo), hi - lo);
-  EXPECT_GT(hi - lo, 1e-3);
-  EXPECT_LE(worst, 0.03 * (hi - lo) + 1e-4);
+  expect_slave_follows_sim(dir / "b/slave.csv", dir / "sim/slave.csv", "launchers on two hosts");
 }
