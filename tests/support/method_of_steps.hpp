@@ -39,4 +39,19 @@ inline std::vector<Eigen::VectorXd> method_of_steps(
   return y;
 }
 
+/// One classical RK4 step of x' = deriv(t, x) from t to t + h, in place, for a container of
+/// doubles (std::vector, std::array); `deriv` returns the same container type. The delayed
+/// tests keep their history in `deriv` (delays multiples of h, half steps interpolated).
+template <typename State, typename Deriv>
+void rk4_step(State& x, double t, double h, Deriv&& deriv) {
+  auto add = [](const State& a, const State& b, double c) {
+    State r = a;
+    for (std::size_t i = 0; i < r.size(); ++i) r[i] += c * b[i];
+    return r;
+  };
+  const State k1 = deriv(t, x), k2 = deriv(t + h / 2, add(x, k1, h / 2)), k3 = deriv(t + h / 2, add(x, k2, h / 2)),
+              k4 = deriv(t + h, add(x, k3, h));
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+}
+
 }  // namespace csc::test

@@ -23,6 +23,7 @@
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
+#include "support/method_of_steps.hpp"
 #include "support/reference.hpp"
 
 using namespace csc;
@@ -176,14 +177,7 @@ Traj rk4(const DobSetup& S, double duration) {
       for (int j = 0; j < l; ++j) tr.xs[j].push_back(z[5 * (k + j)]);
     }
     if (s == N) break;
-    auto add = [&](const V& a, const V& b, double c) {
-      V r(a);
-      for (std::size_t i = 0; i < r.size(); ++i) r[i] += c * b[i];
-      return r;
-    };
-    const V k1 = deriv(t, z), k2 = deriv(t + h / 2, add(z, k1, h / 2)), k3 = deriv(t + h / 2, add(z, k2, h / 2)),
-            k4 = deriv(t + h, add(z, k3, h));
-    for (std::size_t i = 0; i < z.size(); ++i) z[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    test::rk4_step(z, t, h, deriv);
   }
   return tr;
 }
@@ -334,7 +328,9 @@ TEST(CscMultilateralDobSim, TwoByTwoTrajectoriesInvariantsAndDisturbanceEstimate
 
 TEST(CscMultilateralDobSim, TwoByTwoPerturbedGainFailsAndGivenGainsReproduce) {
   DobRun r0;  // the designed gains, from the trial's report (no need to simulate)
-  for (const auto& q : runtime::load_trial(test::source_path("config/ch12_2x2.yaml"), {})->report.gains) r0.gains[q.name] = q.value;
+  // (the trial held in a variable: a range-for over a member of the temporary would dangle)
+  const auto designed = runtime::load_trial(test::source_path("config/ch12_2x2.yaml"), {});
+  for (const auto& q : designed->report.gains) r0.gains[q.name] = q.value;
   DobSetup S;
   take_gains(S, r0.gains);
   const Traj ref = rk4(S, kDuration);

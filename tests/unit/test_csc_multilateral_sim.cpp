@@ -19,6 +19,7 @@
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
+#include "support/method_of_steps.hpp"
 #include "support/reference.hpp"
 
 using namespace csc;
@@ -169,14 +170,7 @@ Traj rk4(const MlSetup& S, double duration) {
       for (int j = 0; j < l; ++j) tr.xs[j].push_back(x[2 * (k + j)]);
     }
     if (s == N) break;
-    auto add = [&](const V& a, const V& b, double c) {
-      V r(a);
-      for (std::size_t i = 0; i < r.size(); ++i) r[i] += c * b[i];
-      return r;
-    };
-    const V k1 = deriv(t, x), k2 = deriv(t + h / 2, add(x, k1, h / 2)), k3 = deriv(t + h / 2, add(x, k2, h / 2)),
-            k4 = deriv(t + h, add(x, k3, h));
-    for (std::size_t i = 0; i < x.size(); ++i) x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    test::rk4_step(x, t, h, deriv);
   }
   return tr;
 }

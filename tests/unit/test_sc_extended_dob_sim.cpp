@@ -18,6 +18,7 @@
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
+#include "support/method_of_steps.hpp"
 #include "support/reference.hpp"
 
 using namespace csc;
@@ -167,14 +168,7 @@ Traj rk4(const ScxSetup& S, double duration) {
       tr.u_end = u_last;
       break;
     }
-    auto add = [](const V& a, const V& b, double c) {
-      V r = a;
-      for (std::size_t i = 0; i < r.size(); ++i) r[i] += c * b[i];
-      return r;
-    };
-    const V k1 = deriv(t, z), k2 = deriv(t + h / 2, add(z, k1, h / 2)), k3 = deriv(t + h / 2, add(z, k2, h / 2)),
-            k4 = deriv(t + h, add(z, k3, h));
-    for (std::size_t i = 0; i < z.size(); ++i) z[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    test::rk4_step(z, t, h, deriv);
   }
   return tr;
 }
