@@ -25,6 +25,7 @@
 #include <sstream>
 
 #include "design/delay_system.hpp"
+#include "design/monic_polynomial.hpp"
 #include "design/root_finder.hpp"
 
 namespace csc::design {
@@ -40,59 +41,7 @@ using Eigen::VectorXd;
 // ---------------------------------------------------------------------------------------
 // Small numerics
 
-struct Rng {  // splitmix64, reproducible everywhere
-  std::uint64_t s;
-  std::uint64_t next() {
-    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
-};
-
-/// Faddeev–LeVerrier: det(sI − M) = s^n + c_1 s^(n−1) + … + c_n and, optionally, the
-/// adjugate coefficients adj(sI − M) = Σ_j B_j s^(n−1−j), j = 0…n−1. Callers scale M to
-/// norm O(1) first (n ≤ 16 here), where the recursion is accurate to a few ulps.
-template <class S>
-Eigen::Matrix<S, Eigen::Dynamic, 1> faddeev(const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>& M,
-                                            std::vector<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>* B) {
-  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
-  const Eigen::Index n = M.rows();
-  Eigen::Matrix<S, Eigen::Dynamic, 1> c(n);
-  Mat Bj = Mat::Identity(n, n);
-  if (B) B->assign(1, Bj);
-  for (Eigen::Index j = 1; j <= n; ++j) {
-    Mat AM = M * Bj;
-    c(j - 1) = -AM.trace() / S(static_cast<double>(j));
-    Bj = std::move(AM);
-    Bj.diagonal().array() += c(j - 1);
-    if (B && j < n) B->push_back(Bj);
-  }
-  return c;
-}
-
-/// Coefficients c_1…c_n of Π (s − z_i).
-template <class S>
-Eigen::Matrix<S, Eigen::Dynamic, 1> poly_from_roots(const Eigen::Matrix<S, Eigen::Dynamic, 1>& z) {
-  const Eigen::Index n = z.size();
-  Eigen::Matrix<S, Eigen::Dynamic, 1> a = Eigen::Matrix<S, Eigen::Dynamic, 1>::Zero(n + 1);
-  a(0) = S(1.0);
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = i + 1; j >= 1; --j) a(j) -= z(i) * a(j - 1);
-  return a.tail(n);
-}
-
-/// Coefficients 1..(n+m) of the product of two monic polynomials given by c_1..c_n, d_1..d_m.
-VectorXd poly_mul(const VectorXd& c, const VectorXd& d) {
-  const Eigen::Index n = c.size(), m = d.size();
-  VectorXd a(n + 1), b(m + 1), r = VectorXd::Zero(n + m + 1);
-  a << 1.0, c;
-  b << 1.0, d;
-  for (Eigen::Index i = 0; i <= n; ++i)
-    for (Eigen::Index j = 0; j <= m; ++j) r(i + j) += a(i) * b(j);
-  return r.tail(n + m);
-}
+using Rng = SplitMix64;
 
 double max_abs(const VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
 
@@ -235,11 +184,11 @@ CscMultilateralLoop loop_of(const CscMultilateralParams& p, const CscMultilatera
 }
 
 VectorXd scaled_charpoly(const MatrixXd& M, double rho) {
-  return faddeev<double>(M / rho, nullptr);
+  return characteristic_polynomial<double>(M / rho, nullptr);
 }
 
 VectorXd target_poly(const VectorXd& poles, double rho) {
-  return poly_from_roots<double>(VectorXd(-poles / rho));
+  return polynomial_from_roots<double>(VectorXd(-poles / rho));
 }
 
 /// The k + l + 2kl conditions (scaled), poles as given.
@@ -269,7 +218,7 @@ VectorXd residuals_of(const CscMultilateralParams& p, const CscMultilateralGains
   } else {
     VectorXd all(k + l);
     all << pm, ps;
-    r.segment(o, k + l) = poly_mul(c11, c22) - target_poly(all, rho);
+    r.segment(o, k + l) = monic_product(c11, c22) - target_poly(all, rho);
   }
   return r;
 }
@@ -386,7 +335,7 @@ bool aiep_newton(const Aiep& P, VectorXd& x, double* res_out) {
   auto F = [&](const VectorXd& y, MatrixXd* J) {
     MatrixXd M = P.V;
     M.diagonal() += y;
-    const VectorXd c = faddeev<double>(M, J ? &B : nullptr);
+    const VectorXd c = characteristic_polynomial<double>(M, J ? &B : nullptr);
     if (J) {
       J->resize(n, n);
       for (Eigen::Index j = 0; j < n; ++j) (*J).row(j) = -B[static_cast<std::size_t>(j)].diagonal().transpose();
@@ -430,7 +379,7 @@ bool track(const Aiep& P, const VectorXcd& z0, VectorXcd& x) {
     MatrixXcd M = t * Vc;
     M.diagonal() += y;
     const VectorXcd z = z0 + t * dz;
-    const VectorXcd c = faddeev<cd>(M, (J || Ht) ? &B : nullptr);
+    const VectorXcd c = characteristic_polynomial<cd>(M, (J || Ht) ? &B : nullptr);
     if (J) {
       J->resize(n, n);
       for (Eigen::Index j = 0; j < n; ++j) J->row(j) = -B[static_cast<std::size_t>(j)].diagonal().transpose();
@@ -445,11 +394,11 @@ bool track(const Aiep& P, const VectorXcd& z0, VectorXcd& x) {
           if (m != i) others(o++) = z(m);
         VectorXcd d(n);
         d(0) = 1.0;
-        if (n > 1) d.tail(n - 1) = poly_from_roots<cd>(others);
+        if (n > 1) d.tail(n - 1) = polynomial_from_roots<cd>(others);
         *Ht += dz(i) * d;  // −(−z_i') d
       }
     }
-    return VectorXcd(c - poly_from_roots<cd>(z));
+    return VectorXcd(c - polynomial_from_roots<cd>(z));
   };
   double t = 0.0, h = 0.02;
   MatrixXcd J;
@@ -508,7 +457,7 @@ AiepResult additive_inverse_eigenvalues(const MatrixXd& V, const VectorXd& eigen
     throw DesignError("additive_inverse_eigenvalues: V must be square and match the eigenvalues");
   const double rho = std::max({1.0, eigenvalues.cwiseAbs().maxCoeff(), V.cwiseAbs().maxCoeff()});
   Aiep P{V / rho, eigenvalues / rho, VectorXd()};
-  P.ctgt = poly_from_roots<double>(P.tgt);
+  P.ctgt = polynomial_from_roots<double>(P.tgt);
   AiepResult out;
   std::vector<VectorXd> found;  // scaled
   auto add_real = [&](VectorXd x) {

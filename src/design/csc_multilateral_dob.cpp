@@ -36,6 +36,7 @@
 #include <string>
 
 #include "design/eso_gains.hpp"
+#include "design/monic_polynomial.hpp"
 
 namespace csc::design {
 
@@ -52,37 +53,6 @@ MatrixXd sized(const MatrixXd& M, int rows, int cols, const char* name) {
                     std::to_string(cols));
 }
 
-/// det(sI − M) = s^n + c_1 s^(n−1) + … + c_n (Faddeev–LeVerrier), M of norm O(1).
-VectorXd charpoly(const MatrixXd& M) {
-  const Eigen::Index n = M.rows();
-  VectorXd c(n);
-  MatrixXd B = MatrixXd::Identity(n, n);
-  for (Eigen::Index j = 1; j <= n; ++j) {
-    const MatrixXd AM = M * B;
-    c(j - 1) = -AM.trace() / static_cast<double>(j);
-    B = AM;
-    B.diagonal().array() += c(j - 1);
-  }
-  return c;
-}
-
-/// c_1..c_n of Π (s + p_i).
-VectorXd poly_of_poles(const VectorXd& p) {
-  VectorXd a = VectorXd::Zero(p.size() + 1);
-  a(0) = 1.0;
-  for (Eigen::Index i = 0; i < p.size(); ++i)
-    for (Eigen::Index j = i + 1; j >= 1; --j) a(j) += p(i) * a(j - 1);
-  return a.tail(p.size());
-}
-
-VectorXd poly_mul(const VectorXd& c, const VectorXd& d) {
-  VectorXd a(c.size() + 1), b(d.size() + 1), r = VectorXd::Zero(c.size() + d.size() + 1);
-  a << 1.0, c;
-  b << 1.0, d;
-  for (Eigen::Index i = 0; i < a.size(); ++i)
-    for (Eigen::Index j = 0; j < b.size(); ++j) r(i + j) += a(i) * b(j);
-  return r.tail(c.size() + d.size());
-}
 
 std::vector<ObserverPoly> per_node(const std::vector<ObserverPoly>& v, int n, const char* who) {
   if (v.size() == 1) return std::vector<ObserverPoly>(static_cast<std::size_t>(n), v[0]);
@@ -156,14 +126,14 @@ Eigen::VectorXd csc_multilateral_dob_residuals(const CscMultilateralParams& p, c
     for (int i = 0; i < k; ++i) r(o++) = c.c23(j, i) / rho;
   for (int j = 0; j < l; ++j)
     for (int i = 0; i < k; ++i) r(o++) = c.c24(j, i) / bmax;
-  const VectorXd c11 = charpoly(c.a11 / rho), c22 = charpoly(c.a22 / rho);
+  const VectorXd c11 = characteristic_polynomial<double>(c.a11 / rho), c22 = characteristic_polynomial<double>(c.a22 / rho);
   if (condition == PoleCondition::PerBlock) {
-    r.segment(o, k) = c11 - poly_of_poles(p.p / rho);  // Eq (12.26): eig(a11) = −p
-    r.segment(o + k, l) = c22 - poly_of_poles(p.q / rho);  // Eq (12.27): eig(a22) = −q
+    r.segment(o, k) = c11 - polynomial_of_poles(p.p / rho);  // Eq (12.26): eig(a11) = −p
+    r.segment(o + k, l) = c22 - polynomial_of_poles(p.q / rho);  // Eq (12.27): eig(a22) = −q
   } else {
     VectorXd all(k + l);
     all << p.p, p.q;
-    r.segment(o, k + l) = poly_mul(c11, c22) - poly_of_poles(all / rho);
+    r.segment(o, k + l) = monic_product(c11, c22) - polynomial_of_poles(all / rho);
   }
   return r;
 }

@@ -1,5 +1,7 @@
 #include "design/root_finder.hpp"
 
+#include "design/monic_polynomial.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -24,17 +26,7 @@ Eigen::MatrixXd jacobian(const ResidualFn& f, const Eigen::VectorXd& x, const Ei
   return J;
 }
 
-// splitmix64: reproducible on every platform.
-struct Rng {
-  std::uint64_t s;
-  std::uint64_t next() {
-    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
-};
+using Rng = SplitMix64;
 
 }  // namespace
 

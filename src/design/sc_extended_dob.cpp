@@ -22,6 +22,7 @@
 #include <sstream>
 
 #include "design/eso_gains.hpp"
+#include "design/monic_polynomial.hpp"
 #include "design/root_finder.hpp"
 
 namespace csc::design {
@@ -34,52 +35,7 @@ using Eigen::MatrixXd;
 using Eigen::VectorXcd;
 using Eigen::VectorXd;
 
-struct Rng {  // splitmix64
-  std::uint64_t s;
-  std::uint64_t next() {
-    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
-};
-
-/// Faddeev–LeVerrier: det(sI − M) = s^N + c_1 s^{N−1} + … + c_N (M scaled to norm O(1)).
-template <class S>
-Eigen::Matrix<S, Eigen::Dynamic, 1> charpoly(const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>& M) {
-  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
-  const Eigen::Index N = M.rows();
-  Eigen::Matrix<S, Eigen::Dynamic, 1> c(N);
-  Mat Bj = Mat::Identity(N, N);
-  for (Eigen::Index j = 1; j <= N; ++j) {
-    Mat AM = M * Bj;
-    c(j - 1) = -AM.trace() / S(static_cast<double>(j));
-    Bj = std::move(AM);
-    Bj.diagonal().array() += c(j - 1);
-  }
-  return c;
-}
-
-/// Coefficients c_1..c_N of Π (s − z_i).
-VectorXcd poly_from_roots(const VectorXcd& z) {
-  const Eigen::Index n = z.size();
-  VectorXcd a = VectorXcd::Zero(n + 1);
-  a(0) = 1.0;
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = i + 1; j >= 1; --j) a(j) -= z(i) * a(j - 1);
-  return a.tail(n);
-}
-
-VectorXd poly_mul(const VectorXd& c, const VectorXd& d) {
-  const Eigen::Index n = c.size(), m = d.size();
-  VectorXd a(n + 1), b(m + 1), r = VectorXd::Zero(n + m + 1);
-  a << 1.0, c;
-  b << 1.0, d;
-  for (Eigen::Index i = 0; i <= n; ++i)
-    for (Eigen::Index j = 0; j <= m; ++j) r(i + j) += a(i) * b(j);
-  return r.tail(n + m);
-}
+using Rng = SplitMix64;
 
 VectorXcd poly_roots(const VectorXd& c) {  // monic, descending c_1..c_N
   const Eigen::Index N = c.size();
@@ -273,13 +229,13 @@ VectorXd residuals_of(const ScExtendedDobParams& p, const Blocks& b, const Scale
   for (int j = 0; j < l; ++j)
     for (int i = 0; i < k; ++i) r(o++) = L.Bt(n * k + n * j + n - 1, i) / sc.bmax;
   if (cond == ScxPoleCondition::PerBlock) {
-    r.segment(o, n * k) = charpoly<double>(L.At.topLeftCorner(n * k, n * k) / sc.rho_m) - scale_poly(pm, sc.rho_m);
+    r.segment(o, n * k) = characteristic_polynomial<double>(L.At.topLeftCorner(n * k, n * k) / sc.rho_m) - scale_poly(pm, sc.rho_m);
     r.segment(o + n * k, n * l) =
-        charpoly<double>(L.At.bottomRightCorner(n * l, n * l) / sc.rho_s) - scale_poly(pe, sc.rho_s);
+        characteristic_polynomial<double>(L.At.bottomRightCorner(n * l, n * l) / sc.rho_s) - scale_poly(pe, sc.rho_s);
   } else {
-    const VectorXd c = poly_mul(charpoly<double>(L.At.topLeftCorner(n * k, n * k) / sc.rho),
-                                charpoly<double>(L.At.bottomRightCorner(n * l, n * l) / sc.rho));
-    r.segment(o, n * (k + l)) = c - scale_poly(poly_mul(pm, pe), sc.rho);
+    const VectorXd c = monic_product(characteristic_polynomial<double>(L.At.topLeftCorner(n * k, n * k) / sc.rho),
+                                characteristic_polynomial<double>(L.At.bottomRightCorner(n * l, n * l) / sc.rho));
+    r.segment(o, n * (k + l)) = c - scale_poly(monic_product(pm, pe), sc.rho);
   }
   return r;
 }
@@ -366,7 +322,7 @@ VectorXcd pole_f(const PoleProblem& P, const VectorXcd& z) {
     for (int c = 0; c < n; ++c) F(n * i + n - 1, n * i + c) = z(n * i + c);  // b_i K / ρ^{n−c+1}·… scaled
   // N⁻¹ B K: column structure kept general through Ninv_B (n m × n m acting on F's rows).
   const MatrixXcd M = P.Ninv_M0 + P.Ninv_B * F;
-  return charpoly<cd>(M) - P.target.cast<cd>();
+  return characteristic_polynomial<cd>(M) - P.target.cast<cd>();
 }
 
 /// Jacobian: f is affine in each single variable, so ∂f/∂z_v = f(z + e_v) − f(z) exactly.
@@ -609,7 +565,7 @@ std::vector<std::pair<VectorXd, VectorXd>> splits_of(const VectorXd& pm, const V
     VectorXcd r1(a), r2(N - a);
     int i1 = 0, i2 = 0;
     for (int i = 0; i < N; ++i) (mask >> i & 1 ? r1(i1++) : r2(i2++)) = roots(i);
-    const VectorXcd c1 = poly_from_roots(r1), c2 = poly_from_roots(r2);
+    const VectorXcd c1 = polynomial_from_roots<cd>(r1), c2 = polynomial_from_roots<cd>(r2);
     if (c1.imag().cwiseAbs().maxCoeff() > 1e-8 * (1.0 + c1.cwiseAbs().maxCoeff()) ||
         c2.imag().cwiseAbs().maxCoeff() > 1e-8 * (1.0 + c2.cwiseAbs().maxCoeff()))
       continue;  // not closed under conjugation
