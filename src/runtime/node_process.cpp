@@ -43,7 +43,38 @@ struct PeerView {
   std::uint64_t incarnation = 0;
   transport::NodeState state = transport::NodeState::Starting;
   std::int64_t last_seen_ns = 0;
+  double trial_time_s = 0;  ///< the peer's trial time when its last status was sent
 };
+
+// A trial already running (this node restarted, or started late): the trial origin t0 on our
+// clock, from the newest fresh status of a Running (or SafeStop) peer with our fingerprint —
+// arrival − its trial time, so no clock synchronization is needed (the error is the status'
+// one-way latency). 0 when no needed peer runs the trial, or when it is about to end.
+std::int64_t running_trial_t0(const std::map<std::string, PeerView>& peers, const std::vector<std::string>& needed,
+                              std::uint64_t fingerprint, double duration_s, std::int64_t now_ns) {
+  std::int64_t newest = 0, t0 = 0;
+  for (const auto& n : needed) {
+    const auto it = peers.find(n);
+    if (it == peers.end() || it->second.fingerprint != fingerprint) continue;
+    const PeerView& p = it->second;
+    const bool running = p.state == transport::NodeState::Running || p.state == transport::NodeState::SafeStop;
+    if (!running || p.trial_time_s <= 0 || now_ns - p.last_seen_ns > 1'000'000'000) continue;
+    if (duration_s > 0 && p.trial_time_s > duration_s - 0.5) continue;  // nothing left to join
+    if (p.last_seen_ns > newest) {
+      newest = p.last_seen_ns;
+      t0 = p.last_seen_ns - static_cast<std::int64_t>(p.trial_time_s * 1e9);
+    }
+  }
+  return t0;
+}
+
+// First deadline of a joining node: on the trial's grid (t0 + phase + k·period), at least
+// `not_before_ns`, so its loop keeps the phase the trial's loops have.
+std::int64_t first_deadline_after(std::int64_t grid0_ns, std::int64_t period_ns, std::int64_t not_before_ns) {
+  if (not_before_ns <= grid0_ns) return grid0_ns;
+  const std::int64_t k = (not_before_ns - grid0_ns + period_ns - 1) / period_ns;
+  return grid0_ns + k * period_ns;
+}
 
 double us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
 double msec(std::int64_t ns) { return static_cast<double>(ns) * 1e-6; }
@@ -84,7 +115,7 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
     std::fprintf(f,
                  "  %s:\n    peer: %s\n    injected: \"%s\"\n    received: %llu\n    rejected_nonfinite: %llu\n"
                  "    rejected_fingerprint: %llu\n    rejected_shape: %llu\n    backend_dropped: %llu\n"
-                 "    lost_injected: %llu\n    overtaken: %llu\n    overflow: %llu\n    restarts: %llu\n"
+                 "    lost_injected: %llu\n    overtaken: %llu\n    overflow: %llu\n    restarts: %llu\n    peer_losses: %llu\n"
                  "    latency_ms: {p50: %.4f, p99: %.4f, max: %.4f}\n    age_at_visibility_ms: {p50: %.4f, p99: %.4f, max: %.4f}\n"
                  "    rtt_ms: {p50: %.4f, p99: %.4f, count: %llu}\n",
                  node.spec.inputs[i].name.c_str(), node.spec.inputs[i].peer.c_str(),
@@ -93,6 +124,7 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                  static_cast<unsigned long long>(c.rejected_shape), static_cast<unsigned long long>(c.backend_dropped),
                  static_cast<unsigned long long>(c.delay.lost), static_cast<unsigned long long>(c.delay.overtaken),
                  static_cast<unsigned long long>(c.delay.overflow), static_cast<unsigned long long>(c.delay.restarts),
+                 static_cast<unsigned long long>(c.peer_losses),
                  msec(lat.quantile_ns(0.5)), msec(lat.quantile_ns(0.99)), msec(lat.max_ns()), msec(age.quantile_ns(0.5)),
                  msec(age.quantile_ns(0.99)), msec(age.max_ns()), msec(rtt.quantile_ns(0.5)), msec(rtt.quantile_ns(0.99)),
                  static_cast<unsigned long long>(rtt.count()));
@@ -103,6 +135,9 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
     else
       std::fprintf(f, "    clock_offset_ms: null  # no round trip measured\n");
   }
+  std::fprintf(f, "engagement: {joined_running_trial: %s, peer_losses: %llu, reengagements: %llu}\n",
+               rt.joined() ? "true" : "false", static_cast<unsigned long long>(rt.peer_losses()),
+               static_cast<unsigned long long>(rt.reengagements()));
   std::fprintf(f, "device_zeroed: %s\n", rt.device_zeroed() ? "true" : "false");
   std::fprintf(f, "publish_dropped: %llu\nnonfinite_commands: %llu\n", static_cast<unsigned long long>(rt.publish_dropped()),
                static_cast<unsigned long long>(rt.nonfinite_commands()));
@@ -112,16 +147,38 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
   std::fclose(f);
 }
 
+// "(peer losses N, re-engagements M)", appended to the messages about peer loss.
+std::string engagement_counts(const NodeRuntime& rt) {
+  char b[96];
+  std::snprintf(b, sizeof b, " (peer losses %llu, re-engagements %llu)", static_cast<unsigned long long>(rt.peer_losses()),
+                static_cast<unsigned long long>(rt.reengagements()));
+  return b;
+}
+
+// The message after a re-engagement (the node runs again; see NodeRuntime's engagement note).
+std::string reengaged_message(const NodeRuntime& rt, const Trial& trial) {
+  const int i = rt.lost_input();
+  const auto& in = rt.spec().inputs[static_cast<std::size_t>(i < 0 ? 0 : i)];
+  char b[256];
+  std::snprintf(b, sizeof b, "re-engaged: '%s' from %s is back (restarts seen: %llu); command ramped in over %.0f ms",
+                in.name.c_str(), in.peer.c_str(),
+                static_cast<unsigned long long>(rt.input_counters(i < 0 ? 0 : i).delay.restarts),
+                msec(trial.safety.reengage_ramp_ns));
+  return b + engagement_counts(rt);
+}
+
 std::string fault_message(const NodeRuntime& rt, const Trial& trial) {
   switch (rt.fault()) {
     case Fault::None: return "";
     case Fault::PeerLost: {
       const int i = rt.fault_input();
       const auto& in = rt.spec().inputs[static_cast<std::size_t>(i < 0 ? 0 : i)];
-      char b[256];
-      std::snprintf(b, sizeof b, "peer lost: no '%s' from %s for more than %.0f ms; device command ramped to zero in %.0f ms",
-                    in.name.c_str(), in.peer.c_str(), msec(trial.safety.peer_timeout_ns), msec(trial.safety.ramp_down_ns));
-      return b;
+      char b[320];
+      std::snprintf(b, sizeof b,
+                    "peer lost: no '%s' from %s for more than %.0f ms; device command ramped to zero in %.0f ms%s",
+                    in.name.c_str(), in.peer.c_str(), msec(trial.safety.peer_timeout_ns), msec(trial.safety.ramp_down_ns),
+                    trial.safety.reengage ? "; re-engages when it comes back" : "");
+      return b + engagement_counts(rt);
     }
     case Fault::NonFiniteCommand: return "the law produced a non-finite command: device zeroed";
     case Fault::DeviceFault: return "the device reported a fault: command ramped to zero";
@@ -181,6 +238,7 @@ int run_node(const NodeOptions& opt) {
       p.incarnation = s.incarnation;
       p.state = s.state;
       p.last_seen_ns = arrival;
+      p.trial_time_s = s.trial_time_s;
     });
     control->on_command([&](const transport::TrialCommand& c, std::int64_t arrival) {
       if (c.fingerprint != trial->fingerprint) return;
@@ -212,6 +270,7 @@ int run_node(const NodeOptions& opt) {
       st.fingerprint = trial->fingerprint;
       st.incarnation = node->spec.incarnation;
       Fault reported = Fault::None;
+      std::uint64_t losses_seen = 0, reengaged_seen = 0;
       while (status_run.load()) {
         st.state = state.load();
         st.stamp_ns = monotonic_ns();
@@ -226,13 +285,22 @@ int run_node(const NodeOptions& opt) {
           lat = std::max(lat, rt.latency(static_cast<int>(i)).quantile_ns(0.5));
         st.latency_ms = msec(lat);
         const Fault f = rt.fault();
-        if (f != Fault::None && f != Fault::Stopped && f != reported) {
+        const std::uint64_t losses = rt.peer_losses(), reengaged = rt.reengagements();
+        if (f != Fault::None && f != Fault::Stopped && (f != reported || losses != losses_seen)) {
           reported = f;
           const std::string m = fault_message(rt, *trial);
           log->warn("{}", m);
           std::lock_guard<std::mutex> l(msg_mu);
           final_message = m;
+        } else if (f == Fault::None && reengaged != reengaged_seen) {
+          reported = f;
+          const std::string m = reengaged_message(rt, *trial);
+          log->info("{}", m);
+          std::lock_guard<std::mutex> l(msg_mu);
+          final_message = m;
         }
+        losses_seen = losses;
+        reengaged_seen = reengaged;
         {
           std::lock_guard<std::mutex> l(msg_mu);
           st.message = final_message;
@@ -253,6 +321,7 @@ int run_node(const NodeOptions& opt) {
     const std::int64_t wait_until = monotonic_ns() + static_cast<std::int64_t>(trial->ready_timeout_s * 1e9);
     int code = kExitOk;
     std::int64_t last_start_sent = 0;
+    std::int64_t join_t0 = 0;  // != 0: the trial already runs; this node joins it (no Ready/Start)
     while (true) {
       if (g_signal.load() || stop_cmd.load() || estop.load()) {
         code = kExitInterrupted;
@@ -280,6 +349,15 @@ int run_node(const NodeOptions& opt) {
         }
       }
       if (code != kExitOk) break;
+      if (missing.empty() && start_at.load() == 0) {
+        // Peers already running with our fingerprint: no Start will come; join at once.
+        std::lock_guard<std::mutex> l(mu);
+        join_t0 = running_trial_t0(peers, needed, trial->fingerprint, trial->duration_s, monotonic_ns());
+      }
+      if (join_t0 != 0) {
+        log->info("peers are running the trial (t = {:.3f} s): joining it", msec(monotonic_ns() - join_t0) * 1e-3);
+        break;
+      }
       if (missing.empty() && state.load() == transport::NodeState::Waiting) state.store(transport::NodeState::Ready);
       const std::int64_t now = monotonic_ns();
       if (coordinator && missing.empty() && all_ready && start_at.load() == 0) {
@@ -315,19 +393,28 @@ int run_node(const NodeOptions& opt) {
     Fault end_fault = Fault::None;  // the fault that ended (or marked) the run, before the final stop
     if (code == kExitOk) {
       // The control loop, on its own thread with real-time settings.
-      const std::int64_t t0 = start_at.load();
+      const std::int64_t t0 = join_t0 != 0 ? join_t0 : start_at.load();
       std::thread loop([&] {
         const RealtimeReport thread_rr = apply_realtime(trial->realtime);
         rr.fifo = thread_rr.fifo;
         rr.pinned = thread_rr.pinned;
         rr.warnings.insert(rr.warnings.end(), thread_rr.warnings.begin(), thread_rr.warnings.end());
         rt.flush_inputs();
-        PeriodicSchedule sched(t0 + trial->loop_phase_ns(node->spec.index), trial->period_ns, trial->overrun);
+        // A joining node's first deadline is the next one of the trial's grid (10 ms lead).
+        const std::int64_t first = join_t0 != 0 ? first_deadline_after(t0 + trial->loop_phase_ns(node->spec.index),
+                                                                       trial->period_ns, monotonic_ns() + 10'000'000)
+                                                : t0 + trial->loop_phase_ns(node->spec.index);
+        PeriodicSchedule sched(first, trial->period_ns, trial->overrun);
         const std::int64_t end = trial->duration_s > 0 ? t0 + static_cast<std::int64_t>(trial->duration_s * 1e9)
                                                        : INT64_MAX;
         // Device and delay lines start just before the first deadline.
-        sleep_until_ns(t0 - 1'000'000);
-        rt.start(t0);
+        if (join_t0 != 0) {
+          sleep_until_ns(first - 1'000'000);
+          rt.join(t0, first - 1'000'000);
+        } else {
+          sleep_until_ns(t0 - 1'000'000);
+          rt.start(t0);
+        }
         t0_for_status.store(t0);
         state.store(transport::NodeState::Running);
         std::int64_t last_compute = 0;
@@ -343,6 +430,8 @@ int run_node(const NodeOptions& opt) {
           if (rt.fault() != Fault::None && rt.fault() != Fault::Stopped &&
               state.load(std::memory_order_relaxed) == transport::NodeState::Running)
             state.store(transport::NodeState::SafeStop);
+          else if (rt.fault() == Fault::None && state.load(std::memory_order_relaxed) == transport::NodeState::SafeStop)
+            state.store(transport::NodeState::Running);  // re-engaged
         }
         end_fault = rt.fault();
         rt.stop();
@@ -362,6 +451,9 @@ int run_node(const NodeOptions& opt) {
       std::lock_guard<std::mutex> l(msg_mu);
       msg = final_message;
       if (msg.empty() && end_fault != Fault::None && end_fault != Fault::Stopped) msg = fault_message(rt, *trial);
+      // Peer-loss history with the final counts (the status thread may have missed the last change).
+      if (end_fault == Fault::PeerLost) msg = fault_message(rt, *trial);
+      else if (end_fault == Fault::None && rt.reengagements() > 0) msg = reengaged_message(rt, *trial);
     }
     write_summary(out_dir + "/" + node->name + ".summary.yaml", *trial, *node, rt, end_fault, loop_stats, rr, &rec, code, msg,
                   static_cast<double>(trial->period_ns) * 1e-9);

@@ -61,6 +61,9 @@ NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw
 
 std::vector<std::string> NodeRuntime::record_columns() const {
   std::vector<std::string> c{"t_s", "period_error_us", "compute_us", "safety_gain"};
+  // The command written to the device (after the safety layer), per joint: what the law's
+  // own column would be without ramps, scaling and limits.
+  for (int j = 0; j < device_.info().dof; ++j) c.push_back("command_" + std::to_string(j + 1));
   for (const auto& in : inputs_) {
     c.push_back(in.spec.name + "_delay_ms");
     c.push_back(in.spec.name + "_latency_ms");
@@ -70,7 +73,7 @@ std::vector<std::string> NodeRuntime::record_columns() const {
   return c;
 }
 
-void NodeRuntime::start(std::int64_t t0_ns) {
+void NodeRuntime::reset_inputs(std::int64_t t0_ns) {
   t0_ns_ = t0_ns;
   for (auto& in : inputs_) {
     in.line->reset(t0_ns);
@@ -80,13 +83,38 @@ void NodeRuntime::start(std::int64_t t0_ns) {
     in.rtt.reset();
     in.best_rtt_ns = INT64_MAX;
     in.offset = {};
+    in.steady_since_ns = 0;
+    in.silent = false;
   }
   fault_.store(Fault::None);
   fault_input_.store(-1);
+  lost_input_.store(-1);
+  peer_losses_.store(0);
+  reengagements_.store(0);
   device_zeroed_ = false;
-  gain_ = 1.0;
   hold_command_.fill(0.0);
+  fault_gain_ = 1.0;
+}
+
+void NodeRuntime::start(std::int64_t t0_ns) {
+  reset_inputs(t0_ns);
+  watch_from_ns_ = t0_ns;
+  engage_ = Engage::Engaged;
+  joined_ = false;
+  gain_ = 1.0;
   device_.start(t0_ns);
+}
+
+void NodeRuntime::join(std::int64_t t0_ns, std::int64_t now_ns) {
+  reset_inputs(t0_ns);
+  // The peers have been running since t0: silence counts from now, not from t0, and the
+  // device (at rest, just switched on) starts now; a simulated plant would otherwise have to
+  // integrate the whole elapsed trial in its first read.
+  watch_from_ns_ = now_ns;
+  engage_ = Engage::Waiting;
+  joined_ = true;
+  gain_ = 0.0;
+  device_.start(now_ns);
 }
 
 void NodeRuntime::flush_inputs() noexcept {
@@ -123,6 +151,9 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
     }
     in.last_latency_ns = s.arrival_ns - s.h.stamp_ns - in.stamp_correction_ns();
     in.latency.add(in.last_latency_ns);
+    // A gap longer than half the peer timeout (or the first sample) restarts the steadiness clock.
+    const transport::Sample* prev = in.line->last_arrived();
+    if (!prev || s.arrival_ns - prev->arrival_ns > steady_gap_ns()) in.steady_since_ns = s.arrival_ns;
     in.line->push(s);
   }
   if (in.line->update(now_ns)) {
@@ -138,6 +169,20 @@ void NodeRuntime::enter_fault(Fault f, int input) noexcept {
   fault_.store(f, std::memory_order_release);
 }
 
+bool NodeRuntime::watched_inputs_steady(std::int64_t now_ns) const noexcept {
+  for (const auto& in : inputs_) {
+    if (!in.spec.watchdog) continue;
+    const transport::Sample* a = in.line->last_arrived();
+    const transport::Sample* c = in.line->current();
+    if (!a || !c) return false;
+    if (now_ns - a->arrival_ns > steady_gap_ns()) return false;  // not arriving now
+    // Arrivals (not just time) must span the hold: a burst shorter than it does not count.
+    if (a->arrival_ns - in.steady_since_ns < spec_.safety.reengage_hold_ns) return false;
+    if (c->arrival_ns < in.steady_since_ns) return false;  // the law would still see the old value
+  }
+  return true;
+}
+
 void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept {
   ticks_.fetch_add(1, std::memory_order_relaxed);
   step_.t_s = static_cast<double>(now_ns - t0_ns_) * 1e-9;
@@ -148,9 +193,15 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     step_.in[i].sample = in.line->current();
     if (in.spec.watchdog) {
       const std::int64_t last = in.line->last_arrival_ns();
-      const std::int64_t ref = last > t0_ns_ ? last : t0_ns_;
-      if (now_ns - ref > spec_.safety.peer_timeout_ns) {
-        if (fault_.load(std::memory_order_relaxed) == Fault::None) fault_t_ns_ = now_ns;
+      const std::int64_t ref = last > watch_from_ns_ ? last : watch_from_ns_;
+      const bool silent = now_ns - ref > spec_.safety.peer_timeout_ns;
+      if (silent && !in.silent) ++in.counters.peer_losses;
+      in.silent = silent;
+      if (silent && fault_.load(std::memory_order_relaxed) == Fault::None) {
+        fault_t_ns_ = now_ns;
+        fault_gain_ = gain_;
+        lost_input_.store(static_cast<int>(i), std::memory_order_release);
+        peer_losses_.fetch_add(1, std::memory_order_relaxed);
         enter_fault(Fault::PeerLost, static_cast<int>(i));
       }
     }
@@ -158,7 +209,10 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
 
   device_.read(now_ns, state_);
   if (!state_.ok) {
-    if (fault_.load(std::memory_order_relaxed) == Fault::None) fault_t_ns_ = now_ns;
+    if (fault_.load(std::memory_order_relaxed) == Fault::None) {
+      fault_t_ns_ = now_ns;
+      fault_gain_ = gain_;
+    }
     enter_fault(Fault::DeviceFault, -1);
   }
   step_.device = &state_;
@@ -170,23 +224,67 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   for (int j = 0; j < dof; ++j) finite = finite && std::isfinite(cmd[static_cast<std::size_t>(j)]);
   if (!finite) {
     ++nonfinite_commands_;
-    if (fault_.load(std::memory_order_relaxed) == Fault::None) fault_t_ns_ = now_ns;
+    if (fault_.load(std::memory_order_relaxed) == Fault::None) {
+      fault_t_ns_ = now_ns;
+      fault_gain_ = gain_;
+    }
     enter_fault(Fault::NonFiniteCommand, -1);
+  }
+  const auto& lim = device_.info().command_limit;
+  if (finite) {
+    // Limit first, so the held command (and any ramp of it) stays within the device limit.
+    for (int j = 0; j < dof; ++j) {
+      const double L = lim[static_cast<std::size_t>(j)];
+      if (L > 0) cmd[static_cast<std::size_t>(j)] = std::clamp(cmd[static_cast<std::size_t>(j)], -L, L);
+    }
+  }
+
+  // Re-engagement: only a peer loss clears itself, once the ramp to zero is complete (the
+  // node passed through its safe state) and every watched stream is back and steady.
+  if (fault_.load(std::memory_order_relaxed) == Fault::PeerLost && spec_.safety.reengage &&
+      now_ns - fault_t_ns_ >= spec_.safety.ramp_down_ns && watched_inputs_steady(now_ns)) {
+    fault_input_.store(-1, std::memory_order_release);
+    fault_.store(Fault::None, std::memory_order_release);
+    reengagements_.fetch_add(1, std::memory_order_relaxed);
+    engage_ = Engage::RampIn;
+    rampin_t_ns_ = now_ns;
   }
 
   switch (fault_.load(std::memory_order_relaxed)) {
-    case Fault::None:
-      gain_ = 1.0;
-      for (int j = 0; j < dof; ++j) hold_command_[static_cast<std::size_t>(j)] = cmd[static_cast<std::size_t>(j)];
+    case Fault::None: {
+      if (engage_ == Engage::Waiting && watched_inputs_steady(now_ns)) {
+        engage_ = Engage::RampIn;
+        rampin_t_ns_ = now_ns;
+      }
+      double g = 1.0;
+      if (engage_ == Engage::Waiting) {
+        g = 0.0;
+      } else if (engage_ == Engage::RampIn) {
+        // Linear ramp: the gain's change per period is period/reengage_ramp (bumpless).
+        g = spec_.safety.reengage_ramp_ns > 0
+                ? static_cast<double>(now_ns - rampin_t_ns_) / static_cast<double>(spec_.safety.reengage_ramp_ns)
+                : 1.0;
+        if (g >= 1.0) {
+          g = 1.0;
+          engage_ = Engage::Engaged;
+        }
+      }
+      gain_ = g;
+      for (int j = 0; j < dof; ++j) {
+        cmd[static_cast<std::size_t>(j)] *= g;
+        hold_command_[static_cast<std::size_t>(j)] = cmd[static_cast<std::size_t>(j)];
+      }
       break;
+    }
     case Fault::PeerLost:
     case Fault::DeviceFault: {
-      // Holding stale remote inputs can diverge: ramp the last good command to zero instead.
+      // Holding stale remote inputs can diverge: ramp the last applied command to zero instead.
       const double r = spec_.safety.ramp_down_ns > 0
                            ? 1.0 - static_cast<double>(now_ns - fault_t_ns_) / static_cast<double>(spec_.safety.ramp_down_ns)
                            : 0.0;
-      gain_ = std::clamp(r, 0.0, 1.0);
-      for (int j = 0; j < dof; ++j) cmd[static_cast<std::size_t>(j)] = gain_ * hold_command_[static_cast<std::size_t>(j)];
+      const double rc = std::clamp(r, 0.0, 1.0);
+      gain_ = rc * fault_gain_;
+      for (int j = 0; j < dof; ++j) cmd[static_cast<std::size_t>(j)] = rc * hold_command_[static_cast<std::size_t>(j)];
       break;
     }
     case Fault::NonFiniteCommand:
@@ -195,7 +293,6 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
       for (int j = 0; j < dof; ++j) cmd[static_cast<std::size_t>(j)] = 0.0;
       break;
   }
-  const auto& lim = device_.info().command_limit;
   for (int j = 0; j < dof; ++j) {
     const double L = lim[static_cast<std::size_t>(j)];
     if (L > 0) cmd[static_cast<std::size_t>(j)] = std::clamp(cmd[static_cast<std::size_t>(j)], -L, L);
@@ -230,6 +327,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     row[c++] = static_cast<double>(period_error_ns) * 1e-3;
     row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
     row[c++] = gain_;
+    for (int j = 0; j < dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
     for (const auto& in : inputs_) {
       const bool have = in.line->current() != nullptr;
       row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");

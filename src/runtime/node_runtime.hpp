@@ -2,8 +2,18 @@
 //
 // tick(now): drain every input stream into its delay line (validating each sample), run the
 // peer-loss watchdogs on arrival time, read the device, run the law, apply the safety layer
-// (non-finite commands, limits, ramp-down), write the device, publish, record. Only the
-// transport and the clock differ between a node process and the offline simulator.
+// (non-finite commands, limits, ramp-down, re-engagement), write the device, publish, record.
+// Only the transport and the clock differ between a node process and the offline simulator.
+//
+// Engagement: a lost peer (no arrival for peer_timeout) puts the node in its safe state — the
+// last command ramps to zero over ramp_down. When every watched stream arrives steadily again
+// (arrivals spanning reengage_hold with no gap above peer_timeout/2, the last one less than
+// peer_timeout/2 ago, and its delayed value visible, so the law sees
+// the returned peer and not the dead one's last sample) and the ramp-down is complete, the
+// safety gain ramps 0 → 1 over reengage_ramp: the command changes per period by at most
+// |Δ law command| + |command|·period/reengage_ramp (bumpless). A restarted peer's first values
+// (device at rest, composite near 0) are far from its last ones, so the coupling is ramped in,
+// never switched. Non-finite commands, device faults and stops latch.
 #pragma once
 
 #include <atomic>
@@ -45,6 +55,9 @@ struct OutputPortSpec {
 struct SafetySettings {
   std::int64_t peer_timeout_ns = 100'000'000;  ///< no arrival for this long: peer lost
   std::int64_t ramp_down_ns = 200'000'000;     ///< command ramps from its last value to 0
+  bool reengage = true;                        ///< a lost peer whose samples come back is re-engaged
+  std::int64_t reengage_hold_ns = 250'000'000;  ///< returned streams must arrive steadily this long first
+  std::int64_t reengage_ramp_ns = 1'000'000'000;  ///< safety gain ramps 0 → 1 over this time (0: switch)
 };
 
 struct NodeSpec {
@@ -76,6 +89,7 @@ struct InputCounters {
   std::uint64_t rejected_fingerprint = 0;
   std::uint64_t rejected_shape = 0;
   std::uint64_t backend_dropped = 0;
+  std::uint64_t peer_losses = 0;  ///< times this input's peer went silent for more than peer_timeout
   transport::DelayLineCounters delay;
 };
 
@@ -108,6 +122,11 @@ class NodeRuntime {
 
   /// Trial start at `t0_ns` (node clock): resets delay lines, starts the device.
   void start(std::int64_t t0_ns);
+  /// Joins a trial that started at `t0_ns` (node clock) and is running (a restarted or late
+  /// node): trial time and delay profiles keep the origin t0, the device starts at `now_ns`,
+  /// the peer watchdogs count from `now_ns`, and the node starts disengaged (safety gain 0),
+  /// ramping in like a re-engagement once its watched inputs are steady and visible.
+  void join(std::int64_t t0_ns, std::int64_t now_ns);
   /// One period at clock time `now_ns`; `period_error_ns` and `last_compute_ns` are recorded.
   void tick(std::int64_t now_ns, std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept;
   /// Stops driving the device: zero output now (Ctrl-C, stop command, end of trial).
@@ -121,6 +140,16 @@ class NodeRuntime {
   Fault fault() const noexcept { return fault_.load(std::memory_order_acquire); }
   /// Input whose peer was lost (valid when fault() == PeerLost).
   int fault_input() const noexcept { return fault_input_.load(std::memory_order_acquire); }
+  /// Input of the latest peer loss, -1 if none (still valid after a re-engagement).
+  int lost_input() const noexcept { return lost_input_.load(std::memory_order_acquire); }
+  /// Times the node entered Fault::PeerLost.
+  std::uint64_t peer_losses() const noexcept { return peer_losses_.load(std::memory_order_relaxed); }
+  /// Times the node left Fault::PeerLost because its peers came back (ramp-in started).
+  std::uint64_t reengagements() const noexcept { return reengagements_.load(std::memory_order_relaxed); }
+  /// True while the safety gain ramps in (after a re-engagement or a join).
+  bool ramping_in() const noexcept { return engage_ == Engage::RampIn; }
+  /// True when the run began with join() rather than start().
+  bool joined() const noexcept { return joined_; }
   /// Safety gain applied to the command (1 engaged, ramps to 0 in the safe state).
   double safety_gain() const noexcept { return gain_; }
   std::uint64_t ticks() const noexcept { return ticks_.load(std::memory_order_relaxed); }
@@ -149,6 +178,8 @@ class NodeRuntime {
     DurationHistogram latency, age, rtt;
     std::int64_t last_delay_ns = 0, last_latency_ns = 0, last_rtt_ns = 0;
     std::int64_t best_rtt_ns = INT64_MAX;  ///< smallest round trip so far (the offset's sample)
+    std::int64_t steady_since_ns = 0;      ///< arrival that ended the last gap > peer_timeout/2
+    bool silent = false;                   ///< no arrival for more than peer_timeout now
     ClockOffset offset;
     /// What to subtract from (receiver time − sender stamp): 0 while the clocks look shared.
     std::int64_t stamp_correction_ns() const noexcept { return offset.shared_clock() ? 0 : offset.offset_ns; }
@@ -160,6 +191,19 @@ class NodeRuntime {
   };
   void drain(Input& in, std::int64_t now_ns) noexcept;
   void enter_fault(Fault f, int input) noexcept;
+  /// True when every watched input arrives steadily and shows a value that arrived after its
+  /// last gap (see the engagement note at the top).
+  bool watched_inputs_steady(std::int64_t now_ns) const noexcept;
+  /// Largest gap between arrivals of a steady stream: half the peer timeout.
+  std::int64_t steady_gap_ns() const noexcept { return spec_.safety.peer_timeout_ns / 2; }
+  void reset_inputs(std::int64_t t0_ns);
+
+  /// Engagement of the command while no fault is active.
+  enum class Engage : std::uint8_t {
+    Engaged,  ///< safety gain 1
+    Waiting,  ///< gain 0 until the watched inputs are steady (a joined node)
+    RampIn,   ///< gain ramps 0 → 1 from rampin_t_ns_
+  };
 
   NodeSpec spec_;
   device::Device& device_;
@@ -175,7 +219,14 @@ class NodeRuntime {
   std::atomic<Fault> fault_{Fault::None};
   std::atomic<int> fault_input_{-1};
   std::int64_t fault_t_ns_ = 0;
-  std::array<double, device::kMaxJoints> hold_command_{};
+  double fault_gain_ = 1.0;              ///< safety gain when the fault began (the ramp-down scales it)
+  std::int64_t watch_from_ns_ = 0;       ///< watchdogs count silence from here (start or join)
+  std::int64_t rampin_t_ns_ = 0;
+  Engage engage_ = Engage::Engaged;
+  bool joined_ = false;
+  std::atomic<int> lost_input_{-1};
+  std::atomic<std::uint64_t> peer_losses_{0}, reengagements_{0};
+  std::array<double, device::kMaxJoints> hold_command_{};  ///< last applied command (clamped, scaled)
   double gain_ = 1.0;
   std::uint64_t nonfinite_commands_ = 0;
   int law_columns_ = 0;

@@ -128,6 +128,16 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
         s->number_or("peer_timeout_s", 0.1, {"s", 0.002, 10, false, "no arrival from a peer for this long: safe state"}) * 1e9);
     t->safety.ramp_down_ns = static_cast<std::int64_t>(
         s->number_or("ramp_down_s", 0.2, {"s", 0, 10, false, "command ramp to zero in the safe state"}) * 1e9);
+    t->safety.reengage = s->boolean_or(
+        "reengage", true, {"re-engage a lost peer whose samples come back (e.g. a restarted node); false: stay safe"});
+    t->safety.reengage_hold_ns = static_cast<std::int64_t>(
+        s->number_or("reengage_hold_s", 0.25,
+                     {"s", 0, 10, false, "a returned peer's samples must arrive steadily this long before re-engaging"}) *
+        1e9);
+    t->safety.reengage_ramp_ns = static_cast<std::int64_t>(
+        s->number_or("reengage_ramp_s", 1.0,
+                     {"s", 0, 60, false, "safety gain ramp 0 -> 1 on re-engagement or join (0: switch, not bumpless)"}) *
+        1e9);
     t->allow_unstable = s->boolean_or("allow_unstable_design", false,
                                       {"run a design whose true delayed loop is unstable (simulation studies)"});
   }
@@ -227,7 +237,9 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
   std::string c = "arch=" + t->arch->canonical() + ";period_ns=" + std::to_string(t->period_ns);
   for (const auto& [name, p] : t->links) c += ";link." + name + "=" + p.canonical();
   c += ";peer_timeout_ns=" + std::to_string(t->safety.peer_timeout_ns) +
-       ";ramp_down_ns=" + std::to_string(t->safety.ramp_down_ns) + ";trial=" + t->id;
+       ";ramp_down_ns=" + std::to_string(t->safety.ramp_down_ns) + ";reengage=" + (t->safety.reengage ? "1" : "0") +
+       ";reengage_hold_ns=" + std::to_string(t->safety.reengage_hold_ns) +
+       ";reengage_ramp_ns=" + std::to_string(t->safety.reengage_ramp_ns) + ";trial=" + t->id;
   t->canonical = c;
   t->fingerprint = fnv1a64(c);
   for (auto& n : t->nodes) n.spec.fingerprint = t->fingerprint;

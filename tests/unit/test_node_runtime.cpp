@@ -1,11 +1,14 @@
 // The node period against fakes: bad samples are dropped and counted, a lost peer ramps the
-// command to zero from its last value, a non-finite command zeroes the device at once, and
-// stop() leaves the device at zero.
+// command to zero from its last value, a peer that restarts is re-engaged without a jump (and
+// a node joining a running trial ramps in), a non-finite command zeroes the device at once,
+// and stop() leaves the device at zero.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
+#include "config/value.hpp"
 #include "runtime/node_runtime.hpp"
 #include "runtime/trial.hpp"
 #include "support/reference.hpp"
@@ -51,12 +54,13 @@ class ScriptedLaw final : public control::NodeLaw {
   std::vector<std::string> record_columns() const override { return {"seen"}; }
   void step(control::LawStep& io) noexcept override {
     seen = io.in[0].value(0);
+    t = io.t_s;
     io.command[0] = command;
     io.out[0].n = 1;
     io.out[0].v[0] = 1.0;
     io.record[0] = seen;
   }
-  double command = 1.0, seen = 0;
+  double command = 1.0, seen = 0, t = 0;
 };
 
 runtime::NodeSpec spec(std::uint64_t fp) {
@@ -80,11 +84,11 @@ runtime::NodeSpec spec(std::uint64_t fp) {
   return s;
 }
 
-transport::Sample sample(std::uint64_t seq, double v, std::uint64_t fp) {
+transport::Sample sample(std::uint64_t seq, double v, std::uint64_t fp, std::uint64_t incarnation = 9) {
   transport::Sample s;
   s.h.seq = seq;
   s.h.fingerprint = fp;
-  s.h.incarnation = 9;
+  s.h.incarnation = incarnation;
   s.n = 1;
   s.v[0] = v;
   return s;
@@ -224,4 +228,260 @@ TEST(NodeRuntime, EchoesGiveTheRoundTripTime) {
   EXPECT_GT(master.rtt(1).count(), 1000u);
   EXPECT_NEAR(static_cast<double>(master.rtt(1).quantile_ns(0.5)) / ms, 6.0, 1.01);
   EXPECT_NEAR(static_cast<double>(master.latency(1).quantile_ns(0.5)) / ms, 3.0, 0.01);
+}
+
+namespace {
+
+// A peer that talks, goes silent (killed), and comes back as a new incarnation from seq 0
+// (restarted), on a 1 ms virtual clock. What the master's device was told, period by period.
+struct RestartRun {
+  std::int64_t last_arrival = 0, lost_at = -1, zero_at = -1, reengaged_at = -1, full_at = -1;
+  double max_step_after_resume = 0;  ///< largest |Δ command| per period once the peer is back
+  double final_command = std::nan(""), seen_after_resume = std::nan("");
+  runtime::InputCounters counters;
+  std::uint64_t peer_losses = 0, reengagements = 0;
+  runtime::Fault final_fault = runtime::Fault::None;
+};
+
+constexpr std::int64_t kResumeAt = 400 * ms;  // the restarted peer's first sample
+constexpr double kWanted = 3.0;               // what the law commands once the peer is back
+
+RestartRun run_restart(runtime::SafetySettings safety, double delay_s = 0.0) {
+  transport::InProcessNetwork net;
+  auto tr = net.transport_for("master");
+  auto peer = net.transport_for("slave");
+  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
+  FakeDevice dev;
+  ScriptedLaw law;
+  auto sp = spec(1);
+  sp.safety = safety;
+  sp.inputs[0].delay.T_s = delay_s;
+  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  rt.start(0);
+  RestartRun r;
+  law.command = 2.0;
+  double prev = 0;
+  std::uint64_t seq = 0;
+  for (std::int64_t t = 0; t < 1000 * ms; t += ms) {
+    const bool first_life = t < 100 * ms, second_life = t >= kResumeAt;
+    if (t == kResumeAt) seq = 0;  // the new process numbers from zero again
+    if (first_life || second_life) {
+      pub->publish(sample(seq++, second_life ? 7.0 : 1.0, 1, second_life ? 10 : 9));
+      net.deliver(t);
+      if (first_life) r.last_arrival = t;
+    }
+    if (t >= 100 * ms && t < kResumeAt) law.command = 100.0;  // stale inputs: the law may say anything
+    if (second_life) law.command = kWanted;
+    rt.tick(t, 0, 0);
+    if (rt.fault() == runtime::Fault::PeerLost && r.lost_at < 0) r.lost_at = t;
+    if (r.lost_at >= 0 && r.zero_at < 0 && dev.last == 0.0) r.zero_at = t;
+    if (second_life) {
+      r.max_step_after_resume = std::max(r.max_step_after_resume, std::abs(dev.last - prev));
+      if (r.reengaged_at < 0 && rt.reengagements() > 0) r.reengaged_at = t;
+      if (r.full_at < 0 && rt.safety_gain() == 1.0) r.full_at = t;
+      if (std::isnan(r.seen_after_resume) && law.seen == 7.0) r.seen_after_resume = law.seen;
+    }
+    prev = dev.last;
+  }
+  r.final_command = dev.last;
+  r.counters = rt.input_counters(0);
+  r.peer_losses = rt.peer_losses();
+  r.reengagements = rt.reengagements();
+  r.final_fault = rt.fault();
+  return r;
+}
+
+runtime::SafetySettings restart_safety() {
+  runtime::SafetySettings s;
+  s.peer_timeout_ns = 50 * ms;
+  s.ramp_down_ns = 100 * ms;
+  s.reengage = true;
+  s.reengage_hold_ns = 30 * ms;
+  s.reengage_ramp_ns = 200 * ms;
+  return s;
+}
+
+// Bumpless bound while the law's command is constant: the ramp adds |command|·period/ramp.
+double bumpless_bound(const runtime::SafetySettings& s) {
+  return kWanted * static_cast<double>(ms) / static_cast<double>(s.reengage_ramp_ns) + 1e-9;
+}
+
+}  // namespace
+
+TEST(NodeRuntime, RestartedPeerIsReengagedWithoutAJump) {
+  const auto safety = restart_safety();
+  const RestartRun r = run_restart(safety);
+  // Loss: the command is at zero within peer_timeout + ramp_down of the last arrival.
+  ASSERT_GE(r.lost_at, 0);
+  ASSERT_GE(r.zero_at, 0);
+  EXPECT_LE(r.zero_at - r.last_arrival, safety.peer_timeout_ns + safety.ramp_down_ns + 2 * ms);
+  // The new incarnation's samples from seq 0 are accepted (the law sees them) and counted.
+  EXPECT_EQ(r.seen_after_resume, 7.0);
+  EXPECT_EQ(r.counters.delay.restarts, 1u);
+  EXPECT_EQ(r.counters.peer_losses, 1u);
+  // Re-engagement after the hold time, full gain one ramp later.
+  ASSERT_GE(r.reengaged_at, 0) << "the returned peer was never re-engaged";
+  EXPECT_NEAR(static_cast<double>(r.reengaged_at - kResumeAt) / ms, 30, 1.5);
+  ASSERT_GE(r.full_at, 0);
+  EXPECT_NEAR(static_cast<double>(r.full_at - r.reengaged_at) / ms, 200, 1.5);
+  // Bumpless: no per-period change above |command|·period/ramp; the law's command at the end.
+  EXPECT_LE(r.max_step_after_resume, bumpless_bound(safety));
+  EXPECT_DOUBLE_EQ(r.final_command, kWanted);
+  EXPECT_EQ(r.peer_losses, 1u);
+  EXPECT_EQ(r.reengagements, 1u);
+  EXPECT_EQ(r.final_fault, runtime::Fault::None);
+}
+
+TEST(NodeRuntime, ReengagementPositiveControlsSwitchOrStaySafe) {
+  // Ramp-in 0 switches the coupling on: the step is the whole command, far above the bound
+  // the bumpless check uses — so that check can fail.
+  auto sw = restart_safety();
+  sw.reengage_ramp_ns = 0;
+  const RestartRun s = run_restart(sw);
+  ASSERT_GE(s.reengaged_at, 0);
+  EXPECT_NEAR(s.max_step_after_resume, kWanted, 1e-12);
+  EXPECT_GT(s.max_step_after_resume, 100 * bumpless_bound(restart_safety()));
+  // reengage off: the node stays in its safe state although the peer is back.
+  auto off = restart_safety();
+  off.reengage = false;
+  const RestartRun o = run_restart(off);
+  EXPECT_EQ(o.reengagements, 0u);
+  EXPECT_EQ(o.final_fault, runtime::Fault::PeerLost);
+  EXPECT_EQ(o.final_command, 0.0);
+  EXPECT_EQ(o.seen_after_resume, 7.0);  // its samples were accepted all the same
+}
+
+TEST(NodeRuntime, ReengagementWaitsUntilTheReturnedStreamIsVisible) {
+  // With 80 ms injected delay the law would see the dead peer's last value for 80 ms after
+  // the restart: re-engagement waits for the new incarnation's first visible sample.
+  const auto safety = restart_safety();
+  const RestartRun r = run_restart(safety, 0.08);
+  ASSERT_GE(r.reengaged_at, 0);
+  EXPECT_NEAR(static_cast<double>(r.reengaged_at - kResumeAt) / ms, 80, 1.5);
+  EXPECT_LE(r.max_step_after_resume, bumpless_bound(safety));
+}
+
+TEST(NodeRuntime, AFlickeringPeerIsNotReengagedBeforeTheHoldTime) {
+  transport::InProcessNetwork net;
+  auto tr = net.transport_for("master");
+  auto peer = net.transport_for("slave");
+  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
+  FakeDevice dev;
+  ScriptedLaw law;
+  auto sp = spec(1);
+  sp.safety = restart_safety();
+  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  rt.start(0);
+  std::uint64_t seq = 0;
+  for (std::int64_t t = 0; t < 800 * ms; t += ms) {
+    // Alive 0-100 ms; then bursts of 20 ms (< hold 30 ms) every 80 ms (60 ms gaps: > timeout).
+    const bool talk = t < 100 * ms || (t >= 300 * ms && (t - 300 * ms) % (80 * ms) < 20 * ms);
+    if (talk) {
+      pub->publish(sample(seq++, 1.0, 1));
+      net.deliver(t);
+    }
+    rt.tick(t, 0, 0);
+    if (t > 250 * ms) EXPECT_EQ(dev.last, 0.0) << "t = " << t / ms << " ms";
+  }
+  EXPECT_EQ(rt.reengagements(), 0u);
+  EXPECT_EQ(rt.fault(), runtime::Fault::PeerLost);
+}
+
+TEST(NodeRuntime, AJoiningNodeKeepsTheTrialClockAndRampsIn) {
+  transport::InProcessNetwork net;
+  auto tr = net.transport_for("master");
+  auto peer = net.transport_for("slave");
+  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
+  FakeDevice dev;
+  ScriptedLaw law;
+  law.command = 2.0;
+  auto sp = spec(1);
+  sp.safety = restart_safety();
+  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  const std::int64_t join_at = 5000 * ms;  // the trial started at 0; we come in at 5 s
+  rt.join(0, join_at);
+  EXPECT_TRUE(rt.joined());
+  std::int64_t ramp_start = -1, full = -1;
+  double prev = 0, max_step = 0;
+  for (std::int64_t t = join_at; t < join_at + 400 * ms; t += ms) {
+    pub->publish(sample(static_cast<std::uint64_t>(t / ms), 1.0, 1));
+    net.deliver(t);
+    rt.tick(t, 0, 0);
+    if (t == join_at) {
+      EXPECT_DOUBLE_EQ(law.t, 5.0) << "trial time keeps the trial's origin";
+      EXPECT_EQ(rt.fault(), runtime::Fault::None) << "silence counts from the join, not from t0";
+      EXPECT_EQ(dev.last, 0.0) << "a joining node starts disengaged";
+    }
+    if (ramp_start < 0 && rt.ramping_in()) ramp_start = t;
+    if (full < 0 && rt.safety_gain() == 1.0) full = t;
+    max_step = std::max(max_step, std::abs(dev.last - prev));
+    prev = dev.last;
+  }
+  EXPECT_EQ(rt.fault(), runtime::Fault::None);
+  ASSERT_GE(ramp_start, 0);
+  EXPECT_NEAR(static_cast<double>(ramp_start - join_at) / ms, 30, 1.5);  // the hold time
+  ASSERT_GE(full, 0);
+  EXPECT_NEAR(static_cast<double>(full - ramp_start) / ms, 200, 1.5);
+  EXPECT_LE(max_step, 2.0 / 200 + 1e-9);
+  EXPECT_DOUBLE_EQ(dev.last, 2.0);
+  EXPECT_EQ(rt.reengagements(), 0u);  // a join is not a re-engagement
+
+  // No peer at all: the joined node reports the loss one timeout after the join.
+  FakeDevice dev2;
+  ScriptedLaw law2;
+  auto lone_tr = net.transport_for("lonely");
+  runtime::NodeRuntime lone(sp, dev2, law2, *lone_tr);
+  lone.join(0, join_at);
+  std::int64_t lost = -1;
+  for (std::int64_t t = join_at; t < join_at + 100 * ms && lost < 0; t += ms) {
+    lone.tick(t, 0, 0);
+    if (lone.fault() == runtime::Fault::PeerLost) lost = t;
+  }
+  EXPECT_NEAR(static_cast<double>(lost - join_at) / ms, 51, 1.5);
+}
+
+TEST(NodeRuntime, DeviceFaultsAndNonFiniteCommandsStayLatchedWhenThePeerIsBack) {
+  transport::InProcessNetwork net;
+  auto tr = net.transport_for("master");
+  auto peer = net.transport_for("slave");
+  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
+  FakeDevice dev;
+  ScriptedLaw law;
+  auto sp = spec(1);
+  sp.safety = restart_safety();
+  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  rt.start(0);
+  for (std::int64_t t = 0; t < 600 * ms; t += ms) {  // the peer talks throughout
+    pub->publish(sample(static_cast<std::uint64_t>(t / ms), 1.0, 1));
+    net.deliver(t);
+    law.command = t == 100 * ms ? std::nan("") : 1.0;
+    rt.tick(t, 0, 0);
+  }
+  EXPECT_EQ(rt.fault(), runtime::Fault::NonFiniteCommand);
+  EXPECT_EQ(dev.last, 0.0);
+}
+
+TEST(NodeRuntime, ReengagementKeysAreReadTypedAndRangeChecked) {
+  const std::string f = test::source_path("config/ch6_delay.yaml");
+  const auto dflt = runtime::load_trial(f, {});
+  EXPECT_TRUE(dflt->safety.reengage);  // on by default
+  EXPECT_EQ(dflt->safety.reengage_hold_ns, 250 * ms);
+  EXPECT_EQ(dflt->safety.reengage_ramp_ns, 1000 * ms);
+  const auto t = runtime::load_trial(
+      f, {"safety.reengage=false", "safety.reengage_hold_s=0.5", "safety.reengage_ramp_s=2.5"});
+  EXPECT_FALSE(t->safety.reengage);
+  EXPECT_EQ(t->safety.reengage_hold_ns, 500 * ms);
+  EXPECT_EQ(t->safety.reengage_ramp_ns, 2500 * ms);
+  for (const auto& n : t->nodes) EXPECT_EQ(n.spec.safety.reengage_ramp_ns, 2500 * ms) << n.name;
+  EXPECT_NE(t->fingerprint, dflt->fingerprint) << "safety settings are part of the fingerprint";
+  for (const char* bad : {"safety.reengage_ramp_s=-1", "safety.reengage_ramp_s=61", "safety.reengage_hold_s=abc",
+                          "safety.reengage=maybe"}) {
+    try {
+      runtime::load_trial(f, {bad});
+      ADD_FAILURE() << bad << ": accepted";
+    } catch (const config::ConfigError& e) {
+      const std::string b(bad);
+      EXPECT_EQ(e.key(), b.substr(0, b.find('='))) << e.what();
+    }
+  }
 }

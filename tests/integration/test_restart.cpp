@@ -1,0 +1,201 @@
+// Restarts over Fast DDS on loopback: operator, master and slave as three processes; the slave
+// is SIGKILLed mid-trial and started again. The master ramps to zero (safe state), recognises
+// the new incarnation, and re-engages it without a jump; the new slave process joins the
+// running trial (no Ready/Start) on the trial's clock, and tracks the master again by the end.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "runtime/recording.hpp"
+#include "support/dds_trial.hpp"
+#include "support/process.hpp"
+#include "support/reference.hpp"
+
+using namespace csc;
+using namespace std::chrono_literals;
+
+namespace {
+
+// Ch 6 with T = 0.5 s both ways and a constant 1 N operator force: a unique steady state
+// (x_s1 = x_m1 = 0.02045 rad) reached in ~6 s, so the slave's recovery is measurable.
+const std::string kTrial = test::source_path("config/ch6_delay.yaml");
+constexpr double kDuration = 20;        // s
+constexpr double kPeriod = 1e-3;        // s (trial.rate_hz 1000)
+constexpr double kTimeout = 0.1, kRampDown = 0.2, kRampIn = 1.0;  // safety, s (set below)
+constexpr double kLimit = 5.0;          // master's device input limit, N·m (set below)
+
+std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
+
+std::size_t lines_of(const std::string& path) {
+  std::ifstream f(path);
+  std::size_t n = 0;
+  std::string l;
+  while (std::getline(f, l)) ++n;
+  return n;
+}
+
+std::string text_of(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+const std::vector<double>& col(const runtime::Recording& r, const std::string& name) {
+  const int c = r.column(name);
+  if (c < 0) throw std::runtime_error(r.path + ": no column " + name);
+  return r.data[static_cast<std::size_t>(c)];
+}
+
+}  // namespace
+
+TEST(Restart, KilledSlaveRestartsJoinsAndIsReengagedWithoutAJump) {
+  test::Leftovers guard;  // kills every csc process of this run and removes its shm files, even on failure
+  test::TempDir dir("restart");
+  const test::Isolation iso(11);
+  // The safety and limit values of the constants above.
+  const auto sets = test::cat(
+      iso.sets(), {"--set", "trial.duration_s=" + std::to_string(static_cast<int>(kDuration)), "--set",
+                   "safety.peer_timeout_s=0.1", "--set",
+                   "safety.ramp_down_s=0.2", "--set", "safety.reengage_ramp_s=1.0", "--set", "safety.reengage_hold_s=0.25",
+                   "--set", "nodes.master.device.input_limit=5", "--set", "runtime.ready_timeout_s=30"});
+  auto node = [&](const std::string& role, const std::string& out) {
+    return test::cat({exe("csc-" + role), kTrial, "--output", out}, sets);
+  };
+  const pid_t op = test::spawn_tagged(node("operator", dir / "run"), dir / "operator.out");
+  const pid_t master = test::spawn_tagged(node("master", dir / "run"), dir / "master.out");
+  const pid_t slave = test::spawn_tagged(node("slave", dir / "run"), dir / "slave.out");
+
+  // Kill the slave (no goodbye) once it has run 5 s (converged); bounded wait.
+  bool ran = false;
+  for (int i = 0; i < 600 && !ran; ++i) {
+    std::this_thread::sleep_for(100ms);
+    ran = lines_of(dir / "run/slave.csv") > 5000;
+  }
+  ASSERT_TRUE(ran) << "the trial never ran: " << text_of(dir / "master.out");
+  kill(slave, SIGKILL);
+  EXPECT_EQ(test::wait_or_kill(slave, 10s), 128 + SIGKILL);
+  // Leave the master in its safe state for a while, then start the slave again: a new process,
+  // a new incarnation id; it must join the running trial without any Start command.
+  std::this_thread::sleep_for(1500ms);
+  const pid_t slave2 = test::spawn_tagged(node("slave", dir / "restarted"), dir / "slave2.out");
+
+  const int master_code = test::wait_or_kill(master, 60s);
+  const int slave2_code = test::wait_or_kill(slave2, 30s);
+  const int op_code = test::wait_or_kill(op, 30s);
+  const std::string mlog = text_of(dir / "master.out"), s2log = text_of(dir / "slave2.out");
+  std::printf("--- master ---\n%s--- restarted slave ---\n%s", mlog.c_str(), s2log.c_str());
+  EXPECT_EQ(master_code, 0) << "a master that re-engaged its peer and finished cleanly exits 0";
+  EXPECT_EQ(slave2_code, 0);
+  EXPECT_EQ(op_code, 0);
+  EXPECT_NE(s2log.find("joining it"), std::string::npos) << "the restarted slave did not join the running trial";
+  guard.expect_none();
+
+  // Summaries: the master saw one restart on its slave input, one loss, one re-engagement.
+  const YAML::Node ms = YAML::LoadFile(dir / "run/master.summary.yaml");
+  EXPECT_EQ(ms["exit_code"].as<int>(), 0);
+  EXPECT_EQ(ms["fault"].as<std::string>(), "none");
+  EXPECT_EQ(ms["inputs"]["slave_composite"]["restarts"].as<int>(), 1);
+  EXPECT_EQ(ms["inputs"]["slave_composite"]["peer_losses"].as<int>(), 1);
+  EXPECT_EQ(ms["inputs"]["operator_force"]["restarts"].as<int>(), 0);
+  EXPECT_EQ(ms["engagement"]["peer_losses"].as<int>(), 1);
+  EXPECT_EQ(ms["engagement"]["reengagements"].as<int>(), 1);
+  EXPECT_NE(ms["message"].as<std::string>().find("re-engaged"), std::string::npos) << ms["message"].as<std::string>();
+  const YAML::Node ss = YAML::LoadFile(dir / "restarted/slave.summary.yaml");
+  EXPECT_TRUE(ss["engagement"]["joined_running_trial"].as<bool>());
+  EXPECT_EQ(ss["exit_code"].as<int>(), 0);
+
+  const auto m = runtime::read_recording(dir / "run/master.csv");
+  const auto old_slave = runtime::read_recording(dir / "run/slave.csv");
+  const auto new_slave = runtime::read_recording(dir / "restarted/slave.csv");
+  const auto& t = col(m, "t_s");
+  const auto& gain = col(m, "safety_gain");
+  const auto& cmd = col(m, "command_1");
+  const auto& u_law = col(m, "u_m");  // the law's command before the safety layer
+  ASSERT_GT(t.size(), 15000u);
+
+  // (1) Loss: from the old slave's last row, the master's command reaches zero within
+  // peer_timeout + ramp_down (+ 80 ms: rows the killed slave had not flushed — its recorder
+  // writes every 20 ms — and scheduling jitter), the ramp itself taking ramp_down_s,
+  // monotonically, each step at most L·period/ramp_down (a ramp of a command within ±L).
+  const double slave_end = col(old_slave, "t_s").back();
+  std::size_t low = t.size(), zero = t.size();
+  for (std::size_t i = 1; i < t.size(); ++i)
+    if (t[i] > slave_end && gain[i] < 1.0) {
+      low = i;
+      break;
+    }
+  ASSERT_LT(low, t.size()) << "the master never entered its safe state";
+  for (std::size_t i = low; i < t.size() && zero == t.size(); ++i)
+    if (cmd[i] == 0.0 && gain[i] == 0.0) zero = i;
+  ASSERT_LT(zero, t.size()) << "the master's command never reached zero";
+  double max_down_step = 0;
+  for (std::size_t i = low; i <= zero; ++i) {
+    EXPECT_LE(std::abs(cmd[i]), std::abs(cmd[i - 1]) + 1e-12) << "the ramp-down must not grow, t = " << t[i];
+    max_down_step = std::max(max_down_step, std::abs(cmd[i] - cmd[i - 1]));
+  }
+  std::printf("loss: slave's last row t = %.3f s, master safe at %.3f s, command zero at %.3f s; largest step %.3g\n",
+              slave_end, t[low], t[zero], max_down_step);
+  EXPECT_LE(t[zero] - slave_end, kTimeout + kRampDown + 0.08);
+  EXPECT_NEAR(t[zero] - t[low], kRampDown, 0.01);
+  EXPECT_LE(max_down_step, kLimit * kPeriod / kRampDown + 1e-9);
+
+  // (2) Re-engagement: the gain ramps 0 → 1 over reengage_ramp_s, after the new slave started.
+  std::size_t up = t.size(), full = t.size();
+  for (std::size_t i = zero; i < t.size(); ++i)
+    if (gain[i] > 0.0) {
+      up = i;
+      break;
+    }
+  ASSERT_LT(up, t.size()) << "the master never re-engaged";
+  for (std::size_t i = up; i < t.size(); ++i)
+    if (gain[i] == 1.0) {
+      full = i;
+      break;
+    }
+  ASSERT_LT(full, t.size());
+  const double slave2_start = col(new_slave, "t_s").front();
+  std::printf("re-engagement: new slave's first row t = %.3f s, ramp-in %.3f .. %.3f s\n", slave2_start, t[up], t[full]);
+  EXPECT_GT(t[up], slave2_start) << "re-engaged before the restarted slave ran";
+  EXPECT_NEAR(t[full] - t[up], kRampIn, 0.01);
+  // Bumpless, row by row: cmd = g·u with g = (t − t_up−1)/ramp, so
+  //   Δcmd_i = g_i Δu_i + Δg_i u_i−1,  |Δcmd_i| ≤ |Δu_i| + |u_i−1|·Δt_i/ramp   (0 ≤ g ≤ 1),
+  // u being the law's own column (before the safety layer); Δt_i covers skipped deadlines.
+  // The bound is tight (equality when g → 1 and the terms align), so it gets 0.1 % + 1e-8 for
+  // the CSV's 9 significant digits. A switched coupling would instead step by |u(t_up)| at once.
+  double max_step = 0, max_bound = 0, worst_ratio = 0;
+  int violations = 0;
+  for (std::size_t i = up; i <= full; ++i) {
+    const double step = std::abs(cmd[i] - cmd[i - 1]);
+    const double bound =
+        (std::abs(u_law[i] - u_law[i - 1]) + std::abs(u_law[i - 1]) * (t[i] - t[i - 1]) / kRampIn) * 1.001 + 1e-8;
+    if (step > bound && violations++ < 5) ADD_FAILURE() << "step " << step << " > bound " << bound << " at t = " << t[i];
+    max_step = std::max(max_step, step);
+    max_bound = std::max(max_bound, bound);
+    worst_ratio = std::max(worst_ratio, step / bound);
+  }
+  const double switched = std::abs(u_law[up]);
+  std::printf("ramp-in: largest command step %.4g (per-row bound up to %.4g, worst step/bound %.3f); a switch would step "
+              "%.4g; device limit %.1f\n",
+              max_step, max_bound, worst_ratio, switched, kLimit);
+  EXPECT_EQ(violations, 0);
+  EXPECT_LE(max_step, kLimit * kPeriod / kRampIn * 2) << "small against the device limit too";
+  EXPECT_GT(switched, 10 * max_step) << "positive control: switching the coupling on would have been a jump";
+
+  // (3) Tracking again by the end: x_s1 ≈ (λ_m/λ_s) x_m1 (λ_m = λ_s = 1), within 3 % over the
+  // last second, and at the steady state the offline simulation of the same file reaches
+  // without any restart (the loop's equilibrium for 1 N is unique), within 5 %.
+  const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s,
+                             dir / "sim.out");
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const double xs_sim = runtime::read_recording(dir / "sim/slave.csv").final_mean("x_s1", 1.0);
+  const double xm = m.final_mean("x_m1", 1.0), xs = new_slave.final_mean("x_s1", 1.0);
+  std::printf("end: x_m1 %.5f rad, x_s1 %.5f rad (ratio %.4f); csc-sim x_s1 %.5f rad\n", xm, xs, xs / xm, xs_sim);
+  ASSERT_GT(std::abs(xm), 1e-3);
+  EXPECT_NEAR(xs, 1.0 * xm, 0.03 * std::abs(xm));
+  EXPECT_NEAR(xs, xs_sim, 0.05 * std::abs(xs_sim));
+  EXPECT_NEAR(col(new_slave, "t_s").back(), t.back(), 0.05) << "the joined slave ends with the trial";
+}
