@@ -219,7 +219,7 @@ struct Raw final : public dds::DataReaderListener {
   void run(int count, std::int64_t& deadline) {
     double v[kN + kExtra];
     for (int i = 0; i < kN + kExtra; ++i) v[i] = 0.001 * i;
-    out.h().node("master");
+    out.node("master");
     for (int i = 0; i < count; ++i) {
       deadline += kPeriodNs;
       sleep_until(deadline);

@@ -44,7 +44,10 @@ NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw
   for (const auto& ip : spec_.inputs) {
     Input in;
     in.spec = ip;
-    in.sub = transport.make_subscriber(topic_spec(ip.topic, ip.kind));
+    // Keyed topics: several peers may write this topic; the port takes its peer's instance.
+    auto ts = topic_spec(ip.topic, ip.kind);
+    ts.instance = ip.peer;
+    in.sub = transport.make_subscriber(ts);
     // In flight at once: every sample of the longest delay, with margin for a faster sender.
     const auto cap = static_cast<std::size_t>(ip.delay.max_delay_s() * rate_hz * 2.0) + 256;
     in.line = std::make_unique<transport::DelayLine>(ip.delay, cap);

@@ -206,10 +206,11 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
       out.topic = op.topic;
       out.kind = op.kind;
       out.width = op.width;
-      // Echo the stamps of the node that consumes this stream (round-trip time).
+      // Echo the stamps of the node that consumes this stream (round-trip time): a consumer of
+      // this node's instance of the (keyed, shared) topic.
       for (const auto& c : roles)
         for (const auto& cin : c.inputs)
-          if (cin.topic == op.topic && out.echo_input < 0)
+          if (cin.topic == op.topic && cin.peer == r.node() && out.echo_input < 0)
             for (std::size_t k = 0; k < r.inputs.size(); ++k)
               if (r.inputs[k].peer == c.node()) {
                 out.echo_input = static_cast<int>(k);

@@ -11,7 +11,9 @@ struct InProcessNetwork::Topic {
 
 class InProcessSubscriber final : public Subscriber {
  public:
-  InProcessSubscriber(InProcessNetwork& net, int topic, std::size_t cap) : net_(net), topic_(topic), ring_(cap) {
+  /// `instance`: the writer whose samples this subscriber receives, −1: every writer.
+  InProcessSubscriber(InProcessNetwork& net, int topic, int instance, std::size_t cap)
+      : net_(net), topic_(topic), instance_(instance), ring_(cap) {
     net_.topics_[static_cast<std::size_t>(topic_)]->subscribers.push_back(this);
   }
   ~InProcessSubscriber() override {
@@ -20,22 +22,26 @@ class InProcessSubscriber final : public Subscriber {
   }
   bool pop(Sample& out) noexcept override { return ring_.pop(out); }
   std::uint64_t dropped() const noexcept override { return dropped_; }
-  void offer(const Sample& s) noexcept {
+  /// Queues `s`, written by instance `instance`, if this subscriber wants that instance.
+  void offer(int instance, const Sample& s) noexcept {
+    if (instance_ >= 0 && instance != instance_) return;
     if (!ring_.push(s)) ++dropped_;
   }
 
  private:
   InProcessNetwork& net_;
   int topic_;
+  int instance_;
   SpscRing<Sample> ring_;
   std::uint64_t dropped_ = 0;
 };
 
 class InProcessPublisher final : public Publisher {
  public:
-  InProcessPublisher(InProcessNetwork& net, int topic) : net_(net), topic_(topic) {}
+  InProcessPublisher(InProcessNetwork& net, int topic, int instance)
+      : net_(net), topic_(topic), instance_(instance) {}
   bool publish(const Sample& s) noexcept override {
-    if (net_.queue_.push(InProcessNetwork::Queued{topic_, s})) return true;
+    if (net_.queue_.push(InProcessNetwork::Queued{topic_, instance_, s})) return true;
     ++dropped_;
     ++net_.dropped_;
     return false;
@@ -45,6 +51,7 @@ class InProcessPublisher final : public Publisher {
  private:
   InProcessNetwork& net_;
   int topic_;
+  int instance_;  // the writer node (TopicSpec::node)
   std::uint64_t dropped_ = 0;
 };
 
@@ -79,10 +86,13 @@ class InProcessTransport final : public Transport {
  public:
   InProcessTransport(InProcessNetwork& net, std::string node) : net_(net), node_(std::move(node)) {}
   std::unique_ptr<Publisher> make_publisher(const TopicSpec& spec) override {
-    return std::make_unique<InProcessPublisher>(net_, net_.topic_index(spec.topic));
+    return std::make_unique<InProcessPublisher>(net_, net_.topic_index(spec.topic),
+                                                net_.instance_index(spec.node));
   }
   std::unique_ptr<Subscriber> make_subscriber(const TopicSpec& spec) override {
-    return std::make_unique<InProcessSubscriber>(net_, net_.topic_index(spec.topic), spec.queue_capacity);
+    const int instance = spec.instance.empty() ? -1 : net_.instance_index(spec.instance);
+    return std::make_unique<InProcessSubscriber>(net_, net_.topic_index(spec.topic), instance,
+                                                 spec.queue_capacity);
   }
   std::unique_ptr<ControlChannel> make_control_channel(const std::string& node) override {
     return std::make_unique<InProcessControl>(net_, node);
@@ -109,11 +119,18 @@ int InProcessNetwork::topic_index(const std::string& name) {
   return static_cast<int>(topics_.size() - 1);
 }
 
+int InProcessNetwork::instance_index(const std::string& name) {
+  for (std::size_t i = 0; i < instances_.size(); ++i)
+    if (instances_[i] == name) return static_cast<int>(i);
+  instances_.push_back(name);
+  return static_cast<int>(instances_.size() - 1);
+}
+
 void InProcessNetwork::deliver(std::int64_t now_ns) noexcept {
   Queued q;
   while (queue_.pop(q)) {
     q.sample.arrival_ns = now_ns + latency_ns_;
-    for (auto* sub : topics_[static_cast<std::size_t>(q.topic)]->subscribers) sub->offer(q.sample);
+    for (auto* sub : topics_[static_cast<std::size_t>(q.topic)]->subscribers) sub->offer(q.instance, q.sample);
   }
 }
 

@@ -1,7 +1,9 @@
 // csc-teleop — the in-process transport: every node of a trial in one process on a virtual
 // clock (csc-sim, tests). Samples published are queued until the simulator calls
 // `deliver(now)` (after each node's tick), arriving at `now + latency`. The receiving side
-// then applies the same DelayLine as a DDS node.
+// then applies the same DelayLine as a DDS node. Topics are keyed like the DDS ones: each
+// sample carries its writer's instance (TopicSpec::node) and reaches only the subscribers
+// whose TopicSpec::instance names that writer (or is empty).
 #pragma once
 
 #include <functional>
@@ -39,12 +41,16 @@ class InProcessNetwork {
   struct Topic;
   struct Queued {
     int topic;
+    int instance;  ///< index of the writer node in instances_
     Sample sample;
   };
   int topic_index(const std::string& name);
+  /// Index of writer node `name` (interned on first use, off the loop).
+  int instance_index(const std::string& name);
 
   std::int64_t latency_ns_;
   std::vector<std::unique_ptr<Topic>> topics_;
+  std::vector<std::string> instances_;  ///< writer node names seen by make_publisher/subscriber
   SpscRing<Queued> queue_;
   std::uint64_t dropped_ = 0;
   std::vector<class InProcessControl*> controls_;

@@ -2,9 +2,11 @@
 //
 // A node sees only these interfaces. Two kinds of traffic cross them:
 //  * streams (composites, forces): real-time, best-effort, keep-last; the loop publishes
-//    and drains `Sample`s without blocking, locking or allocating;
+//    and drains `Sample`s without blocking, locking or allocating; stream topics are keyed by
+//    the writer node (see TopicSpec), each subscriber selecting one writer's instance;
 //  * control (node status, trial commands): low-rate, reliable, used off the loop.
-// Backends: Fast DDS (transport/fastdds), in-process on a virtual clock (transport/inprocess).
+// Backends: Fast DDS (transport/fastdds), Cyclone DDS (transport/cyclonedds), in-process on a
+// virtual clock (transport/inprocess).
 #pragma once
 
 #include <cstdint>
@@ -24,12 +26,22 @@ enum class StreamKind : std::uint8_t {
 };
 
 /// One stream endpoint.
+///
+/// Stream topics are keyed by the writing node: one topic per stream kind of a role (e.g.
+/// "csc_ml_master_composite", written by master1, master2, ...), one instance per writer. A
+/// publisher writes the instance `node`; a subscriber hands its loop only the instance
+/// `instance` (the peer its input port names), so several peers share one topic.
 struct TopicSpec {
   std::string topic;             ///< topic name, e.g. "csc_master_composite"
   StreamKind kind = StreamKind::Composite;
-  std::string node;              ///< name of the local node (the writer's key)
+  std::string node;              ///< name of the local node: the instance a publisher writes
   std::uint32_t source = 0;      ///< index of the local node in the trial
   std::size_t queue_capacity = 4096;  ///< hand-off ring size (samples)
+  /// Subscribers: the writer node whose instance this subscriber receives; empty: every
+  /// writer of the topic. Samples of other instances are never handed to the loop (a DDS
+  /// backend counts those that still reach its reader). Ignored by publishers. (Last member:
+  /// brace-initialised specs written before keyed topics keep their meaning.)
+  std::string instance;
 };
 
 /// Real-time side of an outgoing stream.

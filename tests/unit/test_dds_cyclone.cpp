@@ -42,6 +42,7 @@
 
 #include "csc_msgs.h"  // Fast DDS types (fastddsgen), for the raw Fast DDS writer
 #include "csc_msgsPubSubTypes.h"
+#include "support/keyed_topics.hpp"
 #include "support/packet_counter.hpp"
 #include "transport/cyclonedds/cyclonedds_transport.hpp"
 #include "transport/fastdds/fastdds_qos.hpp"
@@ -1182,7 +1183,7 @@ TEST_F(Cyclone, SubscriberRefusesSamplesThatDoNotFit) {
       5000ms);
 
   csc::msg::CompositeSample m;
-  m.h().node("raw");
+  m.node("raw");
   m.h().seq(1);
   m.s().assign(16, 1.0);
   m.state().assign(20, 2.0);  // 36 values: more than kMaxValues
@@ -1208,6 +1209,95 @@ TEST_F(Cyclone, SubscriberRefusesSamplesThatDoNotFit) {
   EXPECT_EQ(out.n, 4);
   EXPECT_EQ(out.n_extra, 4);
   EXPECT_FALSE(sub->pop(out));
+}
+
+// --- keyed topics ----------------------------------------------------------------------------
+
+/// Two writers (nodes A, B) on ONE topic; readers for A, for B and for every writer (the
+/// positive control). 100 samples per writer: more than the keep-last depth and the readers'
+/// 64 instances, so a key that changed with every sample would show.
+template <typename PA, typename PB, typename SA, typename SB, typename SAll>
+void check_keyed(PA& pa, PB& pb, SA& sa, SB& sb, SAll& all) {
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return pa.matched() >= 3 && pb.matched() >= 3 && sa.matched() >= 2 && sb.matched() >= 2 &&
+               all.matched() >= 2;
+      },
+      5000ms))
+      << "no match within 5 s";
+  constexpr std::uint64_t n = 100;
+  const auto got = csc::test::exchange_keyed(pa, pb, {&sa, &sb, &all}, {n, n, 2 * n}, n);
+  const auto seq = csc::test::iota_seq(n);
+  EXPECT_EQ(got[0].seq_a, seq);
+  EXPECT_TRUE(got[0].seq_b.empty()) << got[0].seq_b.size() << " samples of B reached A's subscriber";
+  EXPECT_EQ(got[1].seq_b, seq);
+  EXPECT_TRUE(got[1].seq_a.empty()) << got[1].seq_a.size() << " samples of A reached B's subscriber";
+  EXPECT_EQ(got[2].seq_a, seq);  // positive control: the topic carries both writers
+  EXPECT_EQ(got[2].seq_b, seq);
+  for (const auto& g : got) EXPECT_EQ(g.other, 0u);
+  EXPECT_EQ(sa.foreign(), n);  // the other writer's samples: counted, not handed over
+  EXPECT_EQ(sb.foreign(), n);
+  EXPECT_EQ(all.foreign(), 0u);
+  EXPECT_EQ(sa.instances(), 2);  // one DDS instance per writer node
+  EXPECT_EQ(sb.instances(), 2);
+  EXPECT_EQ(all.instances(), 2);
+  EXPECT_EQ(sa.dropped() + sb.dropped() + all.dropped(), 0u);
+  EXPECT_EQ(sa.rejected() + sb.rejected() + all.rejected(), 0u);
+}
+
+TEST_F(Cyclone, KeyedTopicHandsEachSubscriberItsWritersInstanceOnly) {
+  using csc::test::keyed_spec;
+  const NetworkSettings cs = loopback(next_partition(), "cyclonedds");
+  auto wa = make_cyclone(cs, "csc-test-wa");
+  auto wb = make_cyclone(cs, "csc-test-wb");
+  auto r = make_cyclone(cs, "csc-test-r");
+  const std::string topic = "csc_test_keyed";
+  auto pa = wa->open_publisher(keyed_spec(topic, StreamKind::Force, "nodeA", ""));
+  auto pb = wb->open_publisher(keyed_spec(topic, StreamKind::Force, "nodeB", ""));
+  auto sa = r->open_subscriber(keyed_spec(topic, StreamKind::Force, "reader", "nodeA"));
+  auto sb = r->open_subscriber(keyed_spec(topic, StreamKind::Force, "reader", "nodeB"));
+  auto all = r->open_subscriber(keyed_spec(topic, StreamKind::Force, "reader", ""));
+  check_keyed(*pa, *pb, *sa, *sb, *all);
+  auto t = keyed_spec(topic, StreamKind::Force, "reader", std::string(65, 'x'));
+  EXPECT_THROW(r->open_subscriber(t), std::invalid_argument);
+}
+
+// Mixed vendors on one keyed topic: writer A on Fast DDS, writer B on Cyclone DDS; Cyclone
+// readers select A (the Fast DDS writer), B, or both; a Fast DDS reader selects B (the
+// Cyclone writer). The key (the writer's node) is read the same way by both stacks.
+TEST_F(Cyclone, MixedVendorsKeyedTopicSelectsInstances) {
+  using csc::test::keyed_spec;
+  const std::string partition = next_partition();
+  auto f = std::make_unique<FastDdsTransport>(loopback(partition, "fastdds"), "csc-test-fast");
+  auto fr = std::make_unique<FastDdsTransport>(loopback(partition, "fastdds"), "csc-test-fast-r");
+  auto c = make_cyclone(loopback(partition, "cyclonedds"), "csc-test-cyclone");
+  auto cr = make_cyclone(loopback(partition, "cyclonedds"), "csc-test-cyclone-r");
+  const std::string topic = "csc_test_keyed_mixed";
+  auto pa = f->open_publisher(keyed_spec(topic, StreamKind::Composite, "nodeA", ""));
+  auto pb = c->open_publisher(keyed_spec(topic, StreamKind::Composite, "nodeB", ""));
+  auto sa = cr->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", "nodeA"));
+  auto sb = cr->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", "nodeB"));
+  auto all = cr->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", ""));
+  auto fb = fr->open_subscriber(keyed_spec(topic, StreamKind::Composite, "freader", "nodeB"));
+  ASSERT_TRUE(wait_until([&] { return fb->matched() >= 2 && pa->matched() >= 4 && pb->matched() >= 4; },
+                         5000ms));
+  // The writers really are the two vendors (Cyclone's discovery data of A's writer).
+  bool a_is_fast = false;
+  for (const auto& w : sa->matched_endpoints())
+    if (w.participant_guid == f->participant_info().guid) a_is_fast = true;
+  EXPECT_TRUE(a_is_fast);
+  EXPECT_EQ(f->participant_info().guid.substr(0, 5), "01.0f");
+  EXPECT_EQ(c->participant_info().guid.substr(0, 5), "01.10");
+  check_keyed(*pa, *pb, *sa, *sb, *all);
+  // Cyclone writer → Fast DDS reader: only B's samples, A's counted as foreign.
+  Sample smp;
+  std::vector<std::uint64_t> fseq;
+  std::size_t fother = 0;
+  while (fb->pop(smp)) (smp.h.source == 2 ? fseq.push_back(smp.h.seq) : void(++fother));
+  EXPECT_EQ(fseq, csc::test::iota_seq(100));
+  EXPECT_EQ(fother, 0u);
+  EXPECT_EQ(fb->foreign(), 100u);
+  EXPECT_EQ(fb->instances(), 2);
 }
 
 }  // namespace

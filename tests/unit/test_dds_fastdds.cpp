@@ -35,6 +35,7 @@
 
 #include "csc_msgs.h"
 #include "csc_msgsPubSubTypes.h"
+#include "support/keyed_topics.hpp"
 #include "transport/fastdds/fastdds_qos.hpp"
 #include "transport/fastdds/fastdds_transport.hpp"
 
@@ -456,7 +457,7 @@ TEST_F(FastDds, SubscriberRefusesSamplesThatDoNotFit) {
       5000ms);
 
   csc::msg::CompositeSample m;
-  m.h().node("raw");
+  m.node("raw");
   m.h().seq(1);
   m.s().assign(16, 1.0);
   m.state().assign(20, 2.0);  // 36 values: more than kMaxValues
@@ -878,6 +879,64 @@ TEST_F(FastDds, TopicKindClashThrows) {
   EXPECT_THROW(a->open_publisher(spec("", StreamKind::Force, "master", 0)), std::invalid_argument);
   auto sub = a->open_subscriber(spec("csc_test_x", StreamKind::Composite, "master", 0));
   EXPECT_NE(sub, nullptr);
+}
+
+// Keyed topics: two writer nodes on ONE topic, readers selecting one instance each. 100 samples
+// per writer: more than the keep-last depth and than the reader's 64 instances, so a key that
+// changed with every sample (the whole header) would show as lost samples and > 2 instances.
+TEST_F(FastDds, KeyedTopicHandsEachSubscriberItsWritersInstanceOnly) {
+  using csc::test::keyed_spec;
+  const NetworkSettings s = loopback(next_partition());
+  auto wa = make_transport(s, "csc-test-wa");
+  auto wb = make_transport(s, "csc-test-wb");
+  auto r = make_transport(s, "csc-test-r");
+  const std::string topic = "csc_test_keyed";
+  auto pa = wa->open_publisher(keyed_spec(topic, StreamKind::Composite, "nodeA", ""));
+  auto pb = wb->open_publisher(keyed_spec(topic, StreamKind::Composite, "nodeB", ""));
+  auto sa = r->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", "nodeA"));
+  auto sb = r->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", "nodeB"));
+  auto all = r->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", ""));
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return pa->matched() >= 3 && pb->matched() >= 3 && sa->matched() >= 2 &&
+               sb->matched() >= 2 && all->matched() >= 2;
+      },
+      5000ms))
+      << "no match within 5 s";
+
+  constexpr std::uint64_t n = 100;
+  const auto got = csc::test::exchange_keyed(*pa, *pb, {sa.get(), sb.get(), all.get()}, {n, n, 2 * n}, n);
+  const auto seq = csc::test::iota_seq(n);
+  EXPECT_EQ(got[0].seq_a, seq);
+  EXPECT_TRUE(got[0].seq_b.empty()) << got[0].seq_b.size() << " samples of nodeB reached nodeA's subscriber";
+  EXPECT_EQ(got[1].seq_b, seq);
+  EXPECT_TRUE(got[1].seq_a.empty()) << got[1].seq_a.size() << " samples of nodeA reached nodeB's subscriber";
+  // Positive control: the same topic carries both writers to an instance-less subscriber.
+  EXPECT_EQ(got[2].seq_a, seq);
+  EXPECT_EQ(got[2].seq_b, seq);
+  for (const auto& g : got) EXPECT_EQ(g.other, 0u);
+  // The other writer's samples reached the selecting readers and were counted, not handed over.
+  EXPECT_EQ(sa->foreign(), n);
+  EXPECT_EQ(sb->foreign(), n);
+  EXPECT_EQ(all->foreign(), 0u);
+  EXPECT_EQ(sa->received(), 2 * n);
+  // One DDS instance per writer node, whatever its seq and stamps.
+  EXPECT_EQ(sa->instances(), 2);
+  EXPECT_EQ(sb->instances(), 2);
+  EXPECT_EQ(all->instances(), 2);
+  for (auto* sub : {sa.get(), sb.get(), all.get()}) {
+    EXPECT_EQ(sub->dropped(), 0u);
+    EXPECT_EQ(sub->rejected(), 0u);
+  }
+}
+
+TEST_F(FastDds, InstanceNameLongerThanTheKeyBoundThrows) {
+  const NetworkSettings s = loopback(next_partition());
+  auto a = make_transport(s, "csc-test-a");
+  auto t = csc::test::keyed_spec("csc_test_keyed", StreamKind::Force, "reader", std::string(65, 'x'));
+  EXPECT_THROW(a->open_subscriber(t), std::invalid_argument);
+  t.instance = std::string(64, 'x');
+  EXPECT_NE(a->open_subscriber(t), nullptr);
 }
 
 }  // namespace

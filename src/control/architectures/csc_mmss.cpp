@@ -207,8 +207,8 @@ std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
     RoleTemplate t;
     t.role = "operator";
     t.name = op;
-    t.inputs = {{"reflected_force", "csc_mmss_" + ma + "_reflected_force", K::Force, ma, 1, true}};
-    t.outputs = {{"operator_force", "csc_mmss_" + op + "_force", K::Force, "", 1, true}};
+    t.inputs = {{"reflected_force", "csc_mmss_master_reflected_force", K::Force, ma, 1, true}};
+    t.outputs = {{"operator_force", "csc_mmss_operator_force", K::Force, "", 1, true}};
     r.push_back(t);
   }
   for (int j = 0; j < k; ++j) {
@@ -216,11 +216,11 @@ std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
     RoleTemplate t;
     t.role = "master";
     t.name = ma;
-    t.inputs = {{"operator_force", "csc_mmss_" + op + "_force", K::Force, op, 1, true},
+    t.inputs = {{"operator_force", "csc_mmss_operator_force", K::Force, op, 1, true},
                 {"slave_composite", "csc_mmss_slave_composite", K::Composite, "slave", 1, true}};
-    t.outputs = {{"master_composite", "csc_mmss_" + ma + "_composite", K::Composite, "", 1, true},
-                 {"master_force", "csc_mmss_" + ma + "_force", K::Force, "", 1, true},
-                 {"reflected_force", "csc_mmss_" + ma + "_reflected_force", K::Force, "", 1, true}};
+    t.outputs = {{"master_composite", "csc_mmss_master_composite", K::Composite, "", 1, true},
+                 {"master_force", "csc_mmss_master_force", K::Force, "", 1, true},
+                 {"reflected_force", "csc_mmss_master_reflected_force", K::Force, "", 1, true}};
     r.push_back(t);
   }
   RoleTemplate s;
@@ -228,8 +228,8 @@ std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
   s.name = "slave";
   for (int j = 0; j < k; ++j) {
     const std::string ma = "master" + J(j);
-    s.inputs.push_back({ma + "_composite", "csc_mmss_" + ma + "_composite", K::Composite, ma, 1, true});
-    s.inputs.push_back({ma + "_force", "csc_mmss_" + ma + "_force", K::Force, ma, 1, true});
+    s.inputs.push_back({ma + "_composite", "csc_mmss_master_composite", K::Composite, ma, 1, true});
+    s.inputs.push_back({ma + "_force", "csc_mmss_master_force", K::Force, ma, 1, true});
   }
   s.outputs = {{"slave_composite", "csc_mmss_slave_composite", K::Composite, "", 1, true}};
   r.push_back(s);

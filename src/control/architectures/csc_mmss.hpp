@@ -5,9 +5,10 @@
 //   operatorj ──F_m^j──▶ masterj ──s_m^j, F_m^j──▶ slave        (j = 1 … k)
 //             ◀──F_r^j──         ◀──────s_s──────
 //
-// Nodes: operator1..k, master1..k, slave (in this order). Topics are per node and keyless:
-// csc_mmss_operator<j>_force, csc_mmss_master<j>_reflected_force, csc_mmss_master<j>_composite,
-// csc_mmss_master<j>_force, csc_mmss_slave_composite. Links: operator<j>_to_master<j>,
+// Nodes: operator1..k, master1..k, slave (in this order). Topics are keyed by the writer node,
+// one per stream kind of a role: csc_mmss_operator_force, csc_mmss_master_reflected_force,
+// csc_mmss_master_composite, csc_mmss_master_force (instances operator<j> / master<j>),
+// csc_mmss_slave_composite; each input port selects its peer's instance. Links: operator<j>_to_master<j>,
 // master<j>_to_operator<j> (default 0), master<j>_to_slave (default T_s[j]),
 // slave_to_master<j> (default T_m[j]).
 //

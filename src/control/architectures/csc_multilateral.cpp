@@ -232,20 +232,20 @@ std::vector<RoleTemplate> CscMultilateralArchitecture::roles() const {
     RoleTemplate t;
     t.role = "operator";
     t.name = "operator" + I(j);
-    t.inputs = {{"reflected_force", pre + "master" + I(j) + "_reflected_force", K::Force, "master" + I(j), 1, true}};
-    t.outputs = {{"operator_force", pre + "operator" + I(j) + "_force", K::Force, "", 1, true}};
+    t.inputs = {{"reflected_force", pre + "master_reflected_force", K::Force, "master" + I(j), 1, true}};
+    t.outputs = {{"operator_force", pre + "operator_force", K::Force, "", 1, true}};
     r.push_back(t);
   }
   for (int j = 0; j < k; ++j) {
     RoleTemplate t;
     t.role = "master";
     t.name = "master" + I(j);
-    t.inputs.push_back({"operator_force", pre + "operator" + I(j) + "_force", K::Force, "operator" + I(j), 1, true});
+    t.inputs.push_back({"operator_force", pre + "operator_force", K::Force, "operator" + I(j), 1, true});
     for (int i = 0; i < l; ++i)
-      t.inputs.push_back({"slave" + I(i) + "_composite", pre + "slave" + I(i) + "_composite", K::Composite, "slave" + I(i), 1, true});
-    t.outputs = {{"master_composite", pre + "master" + I(j) + "_composite", K::Composite, "", 1, true},
-                 {"master_force", pre + "master" + I(j) + "_force", K::Force, "", 1, true},
-                 {"reflected_force", pre + "master" + I(j) + "_reflected_force", K::Force, "", 1, true}};
+      t.inputs.push_back({"slave" + I(i) + "_composite", pre + "slave_composite", K::Composite, "slave" + I(i), 1, true});
+    t.outputs = {{"master_composite", pre + "master_composite", K::Composite, "", 1, true},
+                 {"master_force", pre + "master_force", K::Force, "", 1, true},
+                 {"reflected_force", pre + "master_reflected_force", K::Force, "", 1, true}};
     r.push_back(t);
   }
   for (int j = 0; j < l; ++j) {
@@ -253,10 +253,10 @@ std::vector<RoleTemplate> CscMultilateralArchitecture::roles() const {
     t.role = "slave";
     t.name = "slave" + I(j);
     for (int i = 0; i < k; ++i) {
-      t.inputs.push_back({"master" + I(i) + "_composite", pre + "master" + I(i) + "_composite", K::Composite, "master" + I(i), 1, true});
-      t.inputs.push_back({"master" + I(i) + "_force", pre + "master" + I(i) + "_force", K::Force, "master" + I(i), 1, true});
+      t.inputs.push_back({"master" + I(i) + "_composite", pre + "master_composite", K::Composite, "master" + I(i), 1, true});
+      t.inputs.push_back({"master" + I(i) + "_force", pre + "master_force", K::Force, "master" + I(i), 1, true});
     }
-    t.outputs = {{"slave_composite", pre + "slave" + I(j) + "_composite", K::Composite, "", 1, true}};
+    t.outputs = {{"slave_composite", pre + "slave_composite", K::Composite, "", 1, true}};
     r.push_back(t);
   }
   return r;

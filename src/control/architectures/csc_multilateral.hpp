@@ -6,7 +6,9 @@
 //             ◀──F_r^j──         ◀────s_s^i─────── every slave i   (delay T_mj^i)
 //
 // Node names: operator1..k, master1..k, slave1..l (roles operator, master, slave; operatorj
-// drives masterj only). Topics are per writer (csc_ml_master2_composite, …).
+// drives masterj only). Topics are keyed: one per stream kind of a
+// role (csc_ml_master_composite, …) with one instance per writer node (master1, master2, …);
+// each input port selects its peer's instance (Eq 11.4/11.5 sum over those ports).
 //
 // Design keys (`design:`; the letters of Ch 11, not those of other chapters):
 //   masters: list of k maps {a1 [1/s²], a2 [1/s], b, lambda [1/s] (default 1),

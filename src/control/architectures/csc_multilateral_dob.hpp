@@ -7,7 +7,8 @@
 //   operatorj ──F_m^j──▶ masterj ──ŝ_m^j, F_m^j──▶ every slave i   (delay T_si^j)
 //             ◀──F_r^j──         ◀────ŝ_s^i─────── every slave i   (delay T_mj^i)
 //
-// Node names operator1..k, master1..k, slave1..l; topics per writer (csc_mldob_master2_composite…).
+// Node names operator1..k, master1..k, slave1..l; keyed topics, one per stream
+// kind of a role (csc_mldob_master_composite…), one instance per writer node.
 //
 // Design keys: every key of csc_multilateral (masters: [{a1, a2, b, lambda, k_f,
 // T_from_slaves_s}], slaves: [{a1, a2, b, lambda, k_e, alpha, T_from_masters_s}], p, q,

@@ -294,20 +294,20 @@ std::vector<RoleTemplate> ScExtendedDobArchitecture::roles() const {
     RoleTemplate t;
     t.role = "operator";
     t.name = "operator" + I(j);
-    t.inputs = {{"reflected_force", pre + "master" + I(j) + "_reflected_force", K::Force, "master" + I(j), 1, true}};
-    t.outputs = {{"operator_force", pre + "operator" + I(j) + "_force", K::Force, "", 1, true}};
+    t.inputs = {{"reflected_force", pre + "master_reflected_force", K::Force, "master" + I(j), 1, true}};
+    t.outputs = {{"operator_force", pre + "operator_force", K::Force, "", 1, true}};
     r.push_back(t);
   }
   for (int j = 0; j < k; ++j) {
     RoleTemplate t;
     t.role = "master";
     t.name = "master" + I(j);
-    t.inputs.push_back({"operator_force", pre + "operator" + I(j) + "_force", K::Force, "operator" + I(j), 1, true});
+    t.inputs.push_back({"operator_force", pre + "operator_force", K::Force, "operator" + I(j), 1, true});
     for (int i = 0; i < l; ++i)
-      t.inputs.push_back({"slave" + I(i) + "_state", pre + "slave" + I(i) + "_state", K::Composite, "slave" + I(i), 2, true});
-    t.outputs = {{"master_state", pre + "master" + I(j) + "_state", K::Composite, "", 2, true},
-                 {"master_force", pre + "master" + I(j) + "_force", K::Force, "", 1, true},
-                 {"reflected_force", pre + "master" + I(j) + "_reflected_force", K::Force, "", 1, true}};
+      t.inputs.push_back({"slave" + I(i) + "_state", pre + "slave_state", K::Composite, "slave" + I(i), 2, true});
+    t.outputs = {{"master_state", pre + "master_state", K::Composite, "", 2, true},
+                 {"master_force", pre + "master_force", K::Force, "", 1, true},
+                 {"reflected_force", pre + "master_reflected_force", K::Force, "", 1, true}};
     r.push_back(t);
   }
   for (int j = 0; j < l; ++j) {
@@ -315,10 +315,10 @@ std::vector<RoleTemplate> ScExtendedDobArchitecture::roles() const {
     t.role = "slave";
     t.name = "slave" + I(j);
     for (int i = 0; i < k; ++i) {
-      t.inputs.push_back({"master" + I(i) + "_state", pre + "master" + I(i) + "_state", K::Composite, "master" + I(i), 2, true});
-      t.inputs.push_back({"master" + I(i) + "_force", pre + "master" + I(i) + "_force", K::Force, "master" + I(i), 1, true});
+      t.inputs.push_back({"master" + I(i) + "_state", pre + "master_state", K::Composite, "master" + I(i), 2, true});
+      t.inputs.push_back({"master" + I(i) + "_force", pre + "master_force", K::Force, "master" + I(i), 1, true});
     }
-    t.outputs = {{"slave_state", pre + "slave" + I(j) + "_state", K::Composite, "", 2, true}};
+    t.outputs = {{"slave_state", pre + "slave_state", K::Composite, "", 2, true}};
     r.push_back(t);
   }
   return r;

@@ -6,7 +6,8 @@
 //   operatorj ──F_hj──▶ masterj (ESO) ──x̂_mj, F_hj──▶ every slave i (ESO)  (delay T_sij)
 //             ◀──F_rj──               ◀──────x̂_si────── every slave i        (delay T_mji)
 //
-// Node names operator1..k, master1..k, slave1..l; topics per writer (csc_scx_master2_state…).
+// Node names operator1..k, master1..k, slave1..l; keyed topics, one per stream
+// kind of a role (csc_scx_master_state…), one instance per writer node.
 // Every node runs an ESO (control/eso.hpp) on its nominal model, fed with its control input,
 // so the lumped disturbance d̂ holds the model mismatch, the nonlinear terms and, at a slave,
 // the environment's reaction −b F_e (Ch 5 designs without an environment term). Laws

@@ -28,13 +28,15 @@ inline constexpr int kMaxDomain = 232;
 inline constexpr std::size_t kMaxPrimary = 16;   ///< CompositeSample.s, ForceSample.f
 inline constexpr std::size_t kMaxState = 32;     ///< CompositeSample.state
 inline constexpr std::size_t kMaxPosition = 16;  ///< NodeStatus.position
-inline constexpr std::size_t kNodeNameMax = 64;  ///< Header.node, NodeStatus.node, TrialCommand.from
+inline constexpr std::size_t kNodeNameMax = 64;  ///< sample node (key), NodeStatus.node, TrialCommand.from
 inline constexpr std::size_t kRoleMax = 16;
 inline constexpr std::size_t kTextMax = 256;     ///< NodeStatus.message, TrialCommand.reason
 
 /// Same depths as the Fast DDS backend.
 inline constexpr std::int32_t kStreamDepth = 8;
-inline constexpr std::int32_t kStreamInstances = 8;
+/// Instances (writer nodes) a stream endpoint holds: a topic has at most as many writers as
+/// the trial has nodes (12 in the scale trials); sized well above for larger trials.
+inline constexpr std::int32_t kStreamInstances = 64;
 inline constexpr std::int32_t kStatusDepth = 1;
 inline constexpr std::int32_t kStatusInstances = 64;  ///< nodes (keyed by NodeStatus.node)
 inline constexpr std::int32_t kCommandDepth = 16;
@@ -80,7 +82,8 @@ struct QosDeleter {
 };
 using Qos = std::unique_ptr<dds_qos_t, QosDeleter>;
 
-/// Streams: BEST_EFFORT, KEEP_LAST kStreamDepth, VOLATILE, XCDR1 (what Fast DDS 2.9 speaks).
+/// Streams: BEST_EFFORT, KEEP_LAST kStreamDepth per instance (kStreamInstances instances),
+/// VOLATILE, XCDR1 (what Fast DDS 2.9 speaks).
 Qos stream_qos();
 /// Control: RELIABLE (max blocking 100 ms), KEEP_LAST depth per instance, VOLATILE, XCDR1.
 Qos control_qos(std::int32_t depth, std::int32_t max_instances);

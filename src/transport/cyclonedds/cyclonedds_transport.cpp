@@ -5,6 +5,7 @@
 #include <semaphore.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
@@ -290,9 +291,10 @@ namespace {
 
 void check_spec(const TopicSpec& spec) {
   if (spec.topic.empty()) throw std::invalid_argument("cyclonedds: empty topic name");
-  if (spec.node.size() > kNodeNameMax)
-    throw std::invalid_argument("cyclonedds: node name '" + spec.node + "' is longer than " +
-                                std::to_string(kNodeNameMax) + " characters");
+  for (const std::string* n : {&spec.node, &spec.instance})
+    if (n->size() > kNodeNameMax)
+      throw std::invalid_argument("cyclonedds: node name '" + *n + "' is longer than " +
+                                  std::to_string(kNodeNameMax) + " characters");
 }
 
 void to_wire(const Sample& s, csc_msg_Header& h) {
@@ -339,10 +341,10 @@ struct PublisherImpl {
   PublisherImpl(std::shared_ptr<Core> c, const TopicSpec& s)
       : core(std::move(c)), spec(s), ring(s.queue_capacity) {
     check_spec(spec);
-    copy_bounded(composite.h.node, spec.node);
+    copy_bounded(composite.node, spec.node);  // the instance key: one instance per writer
     bind_sequence(composite.s, primary, kMaxPrimary);
     bind_sequence(composite.state, state, kMaxState);
-    copy_bounded(force.h.node, spec.node);
+    copy_bounded(force.node, spec.node);
     bind_sequence(force.f, primary, kMaxPrimary);
     try {
       topic = core->acquire_topic(spec.topic, descriptor_of(spec.kind));
@@ -480,6 +482,10 @@ struct SubscriberImpl {
   alignas(64) std::atomic<std::uint64_t> dropped{0};
   std::atomic<std::uint64_t> rejected{0};
   std::atomic<std::uint64_t> received{0};
+  std::atomic<std::uint64_t> foreign{0};  // valid samples of instances other than spec.instance
+  // Distinct instance handles seen (under take_mu; bounded like the reader's instance limit).
+  std::array<dds_instance_handle_t, static_cast<std::size_t>(kStreamInstances)> seen{};
+  int n_seen = 0;
 
   SubscriberImpl(std::shared_ptr<Core> c, const TopicSpec& s)
       : core(std::move(c)), spec(s), ring(s.queue_capacity) {
@@ -514,6 +520,13 @@ struct SubscriberImpl {
 
   static void on_data(dds_entity_t rd, void* arg) { static_cast<SubscriberImpl*>(arg)->take_all(rd); }
 
+  /// Records `h` among the instances seen (with take_mu held).
+  void note_instance(dds_instance_handle_t h) noexcept {
+    for (int i = 0; i < n_seen; ++i)
+      if (seen[static_cast<std::size_t>(i)] == h) return;
+    if (n_seen < static_cast<int>(seen.size())) seen[static_cast<std::size_t>(n_seen++)] = h;
+  }
+
   void take_all(dds_entity_t rd) noexcept {
     std::lock_guard<std::mutex> lock(take_mu);
     const bool is_composite = spec.kind == StreamKind::Composite;
@@ -524,6 +537,15 @@ struct SubscriberImpl {
       const std::int64_t now = monotonic_ns();
       if (!info.valid_data) continue;
       received.fetch_add(1, std::memory_order_relaxed);
+      note_instance(info.instance_handle);
+      // The key (writer node) selects the instance; the loop never sees another writer's.
+      const char* writer_node = is_composite ? composite.node : force.node;
+      if (!spec.instance.empty() &&
+          spec.instance.compare(0, std::string::npos, writer_node,
+                                strnlen(writer_node, kNodeNameMax + 1)) != 0) {
+        foreign.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
       Sample s;
       if (is_composite) {
         const std::size_t ns = composite.s._length;
@@ -802,6 +824,13 @@ std::uint64_t CycloneDdsSubscriber::received() const noexcept {
   return impl_->received.load(std::memory_order_relaxed);
 }
 int CycloneDdsSubscriber::matched() const { return cyclonedds_detail::matched_writers(impl_->reader); }
+std::uint64_t CycloneDdsSubscriber::foreign() const noexcept {
+  return impl_->foreign.load(std::memory_order_relaxed);
+}
+int CycloneDdsSubscriber::instances() const {
+  std::lock_guard<std::mutex> lock(impl_->take_mu);
+  return impl_->n_seen;
+}
 std::vector<CycloneDdsEndpoint> CycloneDdsSubscriber::matched_endpoints() const {
   return cyclonedds_detail::endpoints_of(impl_->reader, false);
 }

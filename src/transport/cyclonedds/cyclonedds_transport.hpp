@@ -20,7 +20,9 @@
 //    wake-up); the sender fills the C wire type and calls dds_write().
 //  * Subscriber: the reader's data-available listener (a Cyclone receive thread) takes each
 //    sample, stamps arrival_ns (CLOCK_MONOTONIC) and pushes it into an SpscRing the loop
-//    pop()s.
+//    pop()s. Stream topics are keyed by the writer node (the `node` key of the samples); a
+//    subscriber with a TopicSpec::instance keeps that writer's samples and counts the others
+//    (foreign()).
 //  * ControlChannel: NodeStatus on "csc_status", TrialCommand on "csc_command", RELIABLE;
 //    handlers run on the channel's own waitset thread ("csc-cyc-ctl"), one at a time, never
 //    inside a dds_write(): a handler may publish on its own channel. Status readers keep 16
@@ -124,8 +126,14 @@ class CycloneDdsSubscriber final : public Subscriber {
   /// loop never sees a truncated sample. (A sequence beyond its IDL bound never gets here:
   /// Cyclone drops such a sample while deserialising it.)
   std::uint64_t rejected() const noexcept;
-  std::uint64_t received() const noexcept;  ///< valid samples taken from DDS
+  std::uint64_t received() const noexcept;  ///< valid samples taken from DDS (every instance)
+  /// Valid samples of instances other than TopicSpec::instance that reached this reader and
+  /// were not handed to the loop (a keyed topic's other writers).
+  std::uint64_t foreign() const noexcept;
   int matched() const;                      ///< writers currently matched (off the loop)
+  /// Distinct instances (Cyclone instance handles, i.e. writer nodes) this reader has taken
+  /// valid samples of, up to the reader's instance limit (off the loop).
+  int instances() const;
   std::vector<CycloneDdsEndpoint> matched_endpoints() const;  ///< those writers (off the loop)
 
  private:

@@ -229,7 +229,8 @@ dds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::s
 
 dds::DataWriterQos stream_writer_qos() {
   dds::DataWriterQos q;
-  base_endpoint(dds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, 8, q.reliability(),
+  // A stream writer writes one instance: its own node (the key).
+  base_endpoint(dds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, 1, q.reliability(),
                 q.durability(), q.history(), q.resource_limits(), q.data_sharing());
   q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
   return q;
@@ -237,7 +238,8 @@ dds::DataWriterQos stream_writer_qos() {
 
 dds::DataReaderQos stream_reader_qos() {
   dds::DataReaderQos q;
-  base_endpoint(dds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, 8, q.reliability(),
+  // Keep-last kStreamDepth per instance, one instance per writer node of the topic.
+  base_endpoint(dds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, kStreamInstances, q.reliability(),
                 q.durability(), q.history(), q.resource_limits(), q.data_sharing());
   return q;
 }

@@ -34,6 +34,9 @@ inline constexpr std::size_t kMaxState = 32;     ///< CompositeSample.state
 inline constexpr std::size_t kMaxPosition = 16;  ///< NodeStatus.position
 
 inline constexpr std::int32_t kStreamDepth = 8;
+/// Instances (writer nodes) a stream reader holds: a topic has at most as many writers as the
+/// trial has nodes (12 in the scale trials); sized well above for larger trials.
+inline constexpr std::int32_t kStreamInstances = 64;
 inline constexpr std::int32_t kStatusDepth = 1;
 inline constexpr std::int32_t kCommandDepth = 16;
 
@@ -69,7 +72,8 @@ eprosima::fastdds::dds::DomainParticipantQos participant_qos(const NetworkSettin
                                                               const std::string& name,
                                                               int participant_id);
 
-/// Streams: BEST_EFFORT, KEEP_LAST kStreamDepth, VOLATILE, data sharing off.
+/// Streams: BEST_EFFORT, KEEP_LAST kStreamDepth per instance, VOLATILE, data sharing off;
+/// writers hold one instance (their node), readers kStreamInstances.
 eprosima::fastdds::dds::DataWriterQos stream_writer_qos();
 eprosima::fastdds::dds::DataReaderQos stream_reader_qos();
 /// Control: RELIABLE, KEEP_LAST (status 1 per instance, command 16), VOLATILE, data sharing off.

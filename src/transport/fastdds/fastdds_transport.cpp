@@ -5,6 +5,7 @@
 #include <semaphore.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cerrno>
 #include <cstdlib>
@@ -48,7 +49,7 @@ namespace fastdds_detail {
 
 namespace {
 
-constexpr std::size_t kNodeNameMax = 64;     // Header.node, NodeStatus.node, TrialCommand.from
+constexpr std::size_t kNodeNameMax = 64;     // sample node (key), NodeStatus.node, TrialCommand.from
 constexpr int kMaxTakesPerCallback = 1024;   // bound of one listener's take loop
 
 template <typename T>
@@ -304,9 +305,10 @@ dds::Topic* acquire_stream_topic(Core& core, const TopicSpec& spec) {
 
 void check_spec(const TopicSpec& spec) {
   if (spec.topic.empty()) throw std::invalid_argument("fastdds: empty topic name");
-  if (spec.node.size() > kNodeNameMax)
-    throw std::invalid_argument("fastdds: node name '" + spec.node + "' is longer than " +
-                                std::to_string(kNodeNameMax) + " characters");
+  for (const std::string* n : {&spec.node, &spec.instance})
+    if (n->size() > kNodeNameMax)
+      throw std::invalid_argument("fastdds: node name '" + *n + "' is longer than " +
+                                  std::to_string(kNodeNameMax) + " characters");
 }
 
 void to_wire(const Sample& s, csc::msg::Header& h) {
@@ -352,9 +354,9 @@ struct PublisherImpl {
     check_spec(spec);
     composite.s().reserve(kMaxPrimary);
     composite.state().reserve(kMaxState);
-    composite.h().node(spec.node);
+    composite.node(spec.node);  // the instance key: every sample of this writer is one instance
     force.f().reserve(kMaxPrimary);
-    force.h().node(spec.node);
+    force.node(spec.node);
     try {
       topic = acquire_stream_topic(*core, spec);
       writer = core->publisher->create_datawriter(topic, stream_writer_qos(), nullptr,
@@ -494,6 +496,10 @@ struct SubscriberImpl final : public dds::DataReaderListener {
   alignas(64) std::atomic<std::uint64_t> dropped{0};
   std::atomic<std::uint64_t> rejected{0};
   std::atomic<std::uint64_t> received{0};
+  std::atomic<std::uint64_t> foreign{0};  // valid samples of instances other than spec.instance
+  // Distinct instance handles seen (under take_mu; bounded like the reader's instance limit).
+  std::array<dds::InstanceHandle_t, static_cast<std::size_t>(kStreamInstances)> seen{};
+  int n_seen = 0;
 
   SubscriberImpl(std::shared_ptr<Core> c, const TopicSpec& s)
       : core(std::move(c)), spec(s), ring(s.queue_capacity) {
@@ -529,6 +535,13 @@ struct SubscriberImpl final : public dds::DataReaderListener {
     topic = nullptr;
   }
 
+  /// Records `h` among the instances seen (with take_mu held).
+  void note_instance(const dds::InstanceHandle_t& h) noexcept {
+    for (int i = 0; i < n_seen; ++i)
+      if (seen[static_cast<std::size_t>(i)] == h) return;
+    if (n_seen < static_cast<int>(seen.size())) seen[static_cast<std::size_t>(n_seen++)] = h;
+  }
+
   void on_data_available(dds::DataReader* r) override {
     std::lock_guard<std::mutex> lock(take_mu);
     const bool is_composite = spec.kind == StreamKind::Composite;
@@ -538,6 +551,13 @@ struct SubscriberImpl final : public dds::DataReaderListener {
       const std::int64_t now = monotonic_ns();
       if (!info.valid_data) continue;
       received.fetch_add(1, std::memory_order_relaxed);
+      note_instance(info.instance_handle);
+      // The key (writer node) selects the instance; the loop never sees another writer's.
+      const char* writer_node = is_composite ? composite.node().c_str() : force.node().c_str();
+      if (!spec.instance.empty() && spec.instance != writer_node) {
+        foreign.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
       Sample s;
       if (is_composite) {
         const std::size_t ns = composite.s().size();
@@ -791,6 +811,13 @@ std::uint64_t FastDdsSubscriber::received() const noexcept {
   return impl_->received.load(std::memory_order_relaxed);
 }
 int FastDdsSubscriber::matched() const { return matched_writers(impl_->reader); }
+std::uint64_t FastDdsSubscriber::foreign() const noexcept {
+  return impl_->foreign.load(std::memory_order_relaxed);
+}
+int FastDdsSubscriber::instances() const {
+  std::lock_guard<std::mutex> lock(impl_->take_mu);
+  return impl_->n_seen;
+}
 
 // --- FastDdsControlChannel -------------------------------------------------------------------
 FastDdsControlChannel::FastDdsControlChannel(std::unique_ptr<fastdds_detail::ControlImpl> impl)

@@ -8,7 +8,9 @@
 //  * Publisher::publish() (real-time loop) only copies the sample into an SpscRing and
 //    sem_post()s the publisher's sender thread, which fills the wire type and calls write().
 //  * Subscriber: the DDS listener thread take()s each sample, stamps arrival_ns
-//    (CLOCK_MONOTONIC), and pushes it into an SpscRing the loop pop()s.
+//    (CLOCK_MONOTONIC), and pushes it into an SpscRing the loop pop()s. Stream topics are
+//    keyed by the writer node (CompositeSample.node / ForceSample.node); a subscriber with a
+//    TopicSpec::instance keeps that writer's samples and counts the others (foreign()).
 //  * ControlChannel: NodeStatus on "csc_status", TrialCommand on "csc_command", RELIABLE;
 //    handlers run on a DDS receive thread, one at a time per channel and topic, and must not
 //    block. A channel also receives what its own transport publishes (DDS semantics), through
@@ -111,8 +113,14 @@ class FastDdsSubscriber final : public Subscriber {
   /// Samples refused because they do not fit a Sample (Composite s+state > 32 values or
   /// s > 16; Force f > 16): the loop never sees a truncated sample.
   std::uint64_t rejected() const noexcept;
-  std::uint64_t received() const noexcept;  ///< valid samples taken from DDS
+  std::uint64_t received() const noexcept;  ///< valid samples taken from DDS (every instance)
+  /// Valid samples of instances other than TopicSpec::instance that reached this reader and
+  /// were not handed to the loop (a keyed topic's other writers).
+  std::uint64_t foreign() const noexcept;
   int matched() const;                      ///< writers currently matched (off the loop)
+  /// Distinct instances (DDS instance handles, i.e. writer nodes) this reader has taken valid
+  /// samples of, up to the reader's instance limit (off the loop).
+  int instances() const;
 
  private:
   std::unique_ptr<fastdds_detail::SubscriberImpl> impl_;
