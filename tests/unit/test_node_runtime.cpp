@@ -246,17 +246,31 @@ struct RestartRun {
 constexpr std::int64_t kResumeAt = 400 * ms;  // the restarted peer's first sample
 constexpr double kWanted = 3.0;               // what the law commands once the peer is back
 
-RestartRun run_restart(runtime::SafetySettings safety, double delay_s = 0.0) {
+// A master node with one input from a "slave" peer on the in-process transport (1 ms virtual
+// clock), with the restart safety settings: the set-up every restart test shares.
+struct OnePeerNode {
   transport::InProcessNetwork net;
-  auto tr = net.transport_for("master");
-  auto peer = net.transport_for("slave");
-  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
+  std::unique_ptr<transport::Transport> tr = net.transport_for("master"), peer = net.transport_for("slave");
+  std::unique_ptr<transport::Publisher> pub =
+      peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
   FakeDevice dev;
   ScriptedLaw law;
-  auto sp = spec(1);
-  sp.safety = safety;
-  sp.inputs[0].delay.T_s = delay_s;
-  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  runtime::NodeSpec sp;
+  std::unique_ptr<runtime::NodeRuntime> rt;
+  explicit OnePeerNode(const runtime::SafetySettings& safety, double delay_s = 0.0) : sp(spec(1)) {
+    sp.safety = safety;
+    sp.inputs[0].delay.T_s = delay_s;
+    rt = std::make_unique<runtime::NodeRuntime>(sp, dev, law, *tr);
+  }
+};
+
+RestartRun run_restart(runtime::SafetySettings safety, double delay_s = 0.0) {
+  OnePeerNode n(safety, delay_s);
+  auto& net = n.net;
+  auto& pub = n.pub;
+  auto& dev = n.dev;
+  auto& law = n.law;
+  auto& rt = *n.rt;
   rt.start(0);
   RestartRun r;
   law.command = 2.0;
@@ -362,15 +376,12 @@ TEST(NodeRuntime, ReengagementWaitsUntilTheReturnedStreamIsVisible) {
 }
 
 TEST(NodeRuntime, AFlickeringPeerIsNotReengagedBeforeTheHoldTime) {
-  transport::InProcessNetwork net;
-  auto tr = net.transport_for("master");
-  auto peer = net.transport_for("slave");
-  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
-  FakeDevice dev;
-  ScriptedLaw law;
-  auto sp = spec(1);
-  sp.safety = restart_safety();
-  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  OnePeerNode n(restart_safety());
+  auto& net = n.net;
+  auto& pub = n.pub;
+  auto& dev = n.dev;
+  auto& law = n.law;
+  auto& rt = *n.rt;
   rt.start(0);
   std::uint64_t seq = 0;
   for (std::int64_t t = 0; t < 800 * ms; t += ms) {
@@ -388,16 +399,12 @@ TEST(NodeRuntime, AFlickeringPeerIsNotReengagedBeforeTheHoldTime) {
 }
 
 TEST(NodeRuntime, AJoiningNodeKeepsTheTrialClockAndRampsIn) {
-  transport::InProcessNetwork net;
-  auto tr = net.transport_for("master");
-  auto peer = net.transport_for("slave");
-  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
-  FakeDevice dev;
-  ScriptedLaw law;
-  law.command = 2.0;
-  auto sp = spec(1);
-  sp.safety = restart_safety();
-  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  OnePeerNode n(restart_safety());
+  auto& net = n.net;
+  auto& pub = n.pub;
+  auto& dev = n.dev;
+  auto& rt = *n.rt;
+  n.law.command = 2.0;
   const std::int64_t join_at = 5000 * ms;  // the trial started at 0; we come in at 5 s
   rt.join(0, join_at);
   EXPECT_TRUE(rt.joined());
@@ -408,7 +415,7 @@ TEST(NodeRuntime, AJoiningNodeKeepsTheTrialClockAndRampsIn) {
     net.deliver(t);
     rt.tick(t, 0, 0);
     if (t == join_at) {
-      EXPECT_DOUBLE_EQ(law.t, 5.0) << "trial time keeps the trial's origin";
+      EXPECT_DOUBLE_EQ(n.law.t, 5.0) << "trial time keeps the trial's origin";
       EXPECT_EQ(rt.fault(), runtime::Fault::None) << "silence counts from the join, not from t0";
       EXPECT_EQ(dev.last, 0.0) << "a joining node starts disengaged";
     }
@@ -430,7 +437,7 @@ TEST(NodeRuntime, AJoiningNodeKeepsTheTrialClockAndRampsIn) {
   FakeDevice dev2;
   ScriptedLaw law2;
   auto lone_tr = net.transport_for("lonely");
-  runtime::NodeRuntime lone(sp, dev2, law2, *lone_tr);
+  runtime::NodeRuntime lone(n.sp, dev2, law2, *lone_tr);
   lone.join(0, join_at);
   std::int64_t lost = -1;
   for (std::int64_t t = join_at; t < join_at + 100 * ms && lost < 0; t += ms) {
@@ -441,15 +448,12 @@ TEST(NodeRuntime, AJoiningNodeKeepsTheTrialClockAndRampsIn) {
 }
 
 TEST(NodeRuntime, DeviceFaultsAndNonFiniteCommandsStayLatchedWhenThePeerIsBack) {
-  transport::InProcessNetwork net;
-  auto tr = net.transport_for("master");
-  auto peer = net.transport_for("slave");
-  auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
-  FakeDevice dev;
-  ScriptedLaw law;
-  auto sp = spec(1);
-  sp.safety = restart_safety();
-  runtime::NodeRuntime rt(sp, dev, law, *tr);
+  OnePeerNode n(restart_safety());
+  auto& net = n.net;
+  auto& pub = n.pub;
+  auto& dev = n.dev;
+  auto& law = n.law;
+  auto& rt = *n.rt;
   rt.start(0);
   for (std::int64_t t = 0; t < 600 * ms; t += ms) {  // the peer talks throughout
     pub->publish(sample(static_cast<std::uint64_t>(t / ms), 1.0, 1));
