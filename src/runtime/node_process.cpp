@@ -188,11 +188,26 @@ std::string fault_message(const NodeRuntime& rt, const Trial& trial) {
   return "";
 }
 
+/// Runs `body` (which returns an ExitCode); an exception it throws is logged and becomes
+/// kExitConfig (config::ConfigError) or kExitInternal (anything else).
+template <typename Body>
+int guarded(const std::shared_ptr<spdlog::logger>& log, Body&& body) {
+  try {
+    return body();
+  } catch (const config::ConfigError& e) {
+    log->error("{}", e.what());
+    return kExitConfig;
+  } catch (const std::exception& e) {
+    log->error("{}", e.what());
+    return kExitInternal;
+  }
+}
+
 /// One node of `trial` on `transport` (possibly shared with other nodes of this process), from
 /// waiting for its peers to its summary; returns an ExitCode.
 int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transport, const std::string& out_dir,
                      const std::shared_ptr<spdlog::logger>& log) {
-  try {
+  return guarded(log, [&]() -> int {
     log->info("trial {} ({}), fingerprint {}, {}", trial->id, trial->arch->name(), fingerprint_hex(trial->fingerprint),
               transport->describe());
     NodeRuntime rt(node->spec, *node->device, *node->law, *transport);
@@ -447,13 +462,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     finish_status();
     log->info("done: exit code {}{}", code, msg.empty() ? "" : " (" + msg + ")");
     return code;
-  } catch (const config::ConfigError& e) {
-    log->error("{}", e.what());
-    return kExitConfig;
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return kExitInternal;
-  }
+  });
 }
 
 std::shared_ptr<spdlog::logger> node_logger(const std::string& name, const std::string& level) {
@@ -505,7 +514,7 @@ int run_node(const NodeOptions& opt) {
   std::signal(SIGTERM, on_signal);
 
   std::unique_ptr<transport::Transport> transport;
-  try {
+  const int opened = guarded(log, [&]() -> int {
     std::filesystem::create_directories(out_dir);
     // Co-located nodes hand samples to each other inside the process (no serialization or
     // socket per sample): what lets a 2-core machine carry a 4 × 4 trial at 1 kHz.
@@ -513,13 +522,9 @@ int run_node(const NodeOptions& opt) {
                                        /*local_delivery=*/nodes.size() > 1);
     if (trial->realtime.sender_priority > 0 && !set_transport_sender_priority(*transport, trial->realtime.sender_priority))
       log->warn("realtime: the DDS sender thread stays SCHED_OTHER (SCHED_FIFO {} refused)", trial->realtime.sender_priority);
-  } catch (const config::ConfigError& e) {
-    log->error("{}", e.what());
-    return kExitConfig;
-  } catch (const std::exception& e) {
-    log->error("{}", e.what());
-    return kExitInternal;
-  }
+    return kExitOk;
+  });
+  if (opened != kExitOk) return opened;
   if (nodes.size() == 1) return run_on_transport(trial.get(), nodes.front(), transport.get(), out_dir, log);
 
   log->info("{} nodes in this process ({}), one participant", nodes.size(), joined);
