@@ -11,8 +11,8 @@
 # the 56 streams of 1 kHz samples take 1.9 of the 2 cores and delivery falls behind by seconds,
 # so the nodes declare their peers lost and ramp to zero (exit 5), with or without shared
 # memory; it runs clean only at trial.rate_hz=500 (1.6 cores). All nodes in one process, one
-# participant with intraprocess delivery and a SCHED_FIFO sender thread: about 1 core, every
-# node exit 0, input latency p50 0.26 ms, p99 1.5 ms, even with two compilers running.
+# participant with intraprocess delivery and a SCHED_FIFO sender thread: 1.1 cores, every node
+# exit 0, input latency p50 0.5 ms, p99 2.3 ms, overruns 0.09 %.
 trial:
   id: scale_4x4
   architecture: csc_multilateral
