@@ -263,11 +263,11 @@ std::vector<std::string> Section::texts(const std::string& key, const KeySpec& s
 
 std::vector<std::string> Section::texts_or(const std::string& key, const std::vector<std::string>& fallback,
                                            const KeySpec& spec) const {
+  // Recorded with its default first, whether or not the file sets it (texts() would record it
+  // as required).
+  record(key, {"list of strings", "", "", "[" + join(fallback, ", ") + "]", spec.doc});
   const Value::Entry* e = entry(key);
-  if (!e || e->value.is_null()) {
-    record(key, {"list of strings", "", "", "[" + join(fallback, ", ") + "]", spec.doc});
-    return fallback;
-  }
+  if (!e || e->value.is_null()) return fallback;
   return texts(key, spec);
 }
 
