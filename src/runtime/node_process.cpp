@@ -140,7 +140,9 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                rt.joined() ? "true" : "false", static_cast<unsigned long long>(rt.peer_losses()),
                static_cast<unsigned long long>(rt.reengagements()));
   std::fprintf(f, "device_zeroed: %s\n", rt.device_zeroed() ? "true" : "false");
-  std::fprintf(f, "publish_dropped: %llu\nnonfinite_commands: %llu\n", static_cast<unsigned long long>(rt.publish_dropped()),
+  std::fprintf(f, "publish_dropped: %llu\npublish_write_errors: %llu\nnonfinite_commands: %llu\n",
+               static_cast<unsigned long long>(rt.publish_dropped()),
+               static_cast<unsigned long long>(rt.publish_write_errors()),
                static_cast<unsigned long long>(rt.nonfinite_commands()));
   if (rec)
     std::fprintf(f, "recording: {path: \"%s\", rows: %llu, dropped: %llu}\n", rec->path().c_str(),
@@ -457,6 +459,9 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
                 loop_stats.overruns, 100.0 * static_cast<double>(loop_stats.overruns) / static_cast<double>(loop_stats.ticks),
                 pe.count_above(1'000'000));
     }
+    if (rt.publish_dropped() > 0 || rt.publish_write_errors() > 0)
+      log->warn("outputs: {} samples dropped (hand-off queue full), {} refused by the middleware; peers saw them missing",
+                rt.publish_dropped(), rt.publish_write_errors());
     // Let the launcher and the peers see the final state.
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     finish_status();

@@ -363,6 +363,12 @@ std::uint64_t NodeRuntime::publish_dropped() const noexcept {
   return d;
 }
 
+std::uint64_t NodeRuntime::publish_write_errors() const noexcept {
+  std::uint64_t e = 0;
+  for (const auto& o : outputs_) e += o.pub->write_errors();
+  return e;
+}
+
 InputCounters NodeRuntime::input_counters(int i) const noexcept {
   const Input& in = inputs_[static_cast<std::size_t>(i)];
   InputCounters c = in.counters;

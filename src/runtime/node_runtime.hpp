@@ -154,7 +154,10 @@ class NodeRuntime {
   double safety_gain() const noexcept { return gain_; }
   std::uint64_t ticks() const noexcept { return ticks_.load(std::memory_order_relaxed); }
   std::uint64_t nonfinite_commands() const noexcept { return nonfinite_commands_; }
+  /// Samples refused by the full hand-off queues of the outputs.
   std::uint64_t publish_dropped() const noexcept;
+  /// Samples the outputs' middleware failed to send (peers see them as missing).
+  std::uint64_t publish_write_errors() const noexcept;
   InputCounters input_counters(int i) const noexcept;
   /// One-way latency (arrival − stamp) histogram of an input, ns; corrected by the clock offset
   /// estimate once the peer's clock is seen to differ (see ClockOffset).

@@ -47,6 +47,7 @@ class InProcessPublisher final : public Publisher {
     return false;
   }
   std::uint64_t dropped() const noexcept override { return dropped_; }
+  std::uint64_t write_errors() const noexcept override { return 0; }  // a queued sample is delivered
 
  private:
   InProcessNetwork& net_;

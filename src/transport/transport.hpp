@@ -53,6 +53,8 @@ class Publisher {
   virtual bool publish(const Sample& s) noexcept = 0;
   /// Samples refused because the hand-off queue was full.
   virtual std::uint64_t dropped() const noexcept = 0;
+  /// Queued samples the middleware then failed to send (its write call returned an error).
+  virtual std::uint64_t write_errors() const noexcept = 0;
 };
 
 /// Real-time side of an incoming stream.

@@ -105,7 +105,7 @@ class CycloneDdsPublisher final : public Publisher {
   std::uint64_t dropped() const noexcept override;
   std::uint64_t rejected() const noexcept;
   std::uint64_t written() const noexcept;       ///< dds_write() calls that succeeded
-  std::uint64_t write_errors() const noexcept;  ///< ... that failed
+  std::uint64_t write_errors() const noexcept override;  ///< ... that failed
   int matched() const;                          ///< readers currently matched (off the loop)
   std::vector<CycloneDdsEndpoint> matched_endpoints() const;  ///< those readers (off the loop)
 

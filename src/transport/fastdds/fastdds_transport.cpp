@@ -37,6 +37,7 @@
 #include "csc_msgs.h"
 #include "csc_msgsPubSubTypes.h"
 #include "transport/fastdds/fastdds_qos.hpp"
+#include "transport/fastdds/keyed_type.hpp"
 #include "transport/spsc_ring.hpp"
 
 namespace csc::transport {
@@ -292,10 +293,15 @@ bool apply_priority(std::thread& t, int priority) noexcept {
   return pthread_setschedparam(t.native_handle(), priority > 0 ? SCHED_FIFO : SCHED_OTHER, &sp) == 0;
 }
 
-dds::TopicDataType* make_composite_type() { return new csc::msg::CompositeSamplePubSubType(); }
-dds::TopicDataType* make_force_type() { return new csc::msg::ForceSamplePubSubType(); }
-dds::TopicDataType* make_status_type() { return new csc::msg::NodeStatusPubSubType(); }
-dds::TopicDataType* make_command_type() { return new csc::msg::TrialCommandPubSubType(); }
+// Keyed types: one type support serves every writer and reader of the participant (keyed_type.hpp).
+dds::TopicDataType* make_composite_type() {
+  return new fastdds_detail::SerializedKeyType<csc::msg::CompositeSamplePubSubType>();
+}
+dds::TopicDataType* make_force_type() { return new fastdds_detail::SerializedKeyType<csc::msg::ForceSamplePubSubType>(); }
+dds::TopicDataType* make_status_type() { return new fastdds_detail::SerializedKeyType<csc::msg::NodeStatusPubSubType>(); }
+dds::TopicDataType* make_command_type() {
+  return new fastdds_detail::SerializedKeyType<csc::msg::TrialCommandPubSubType>();
+}
 
 dds::Topic* acquire_stream_topic(Core& core, const TopicSpec& spec) {
   return core.acquire_topic(spec.topic, type_name_of(spec.kind),

@@ -94,7 +94,7 @@ class FastDdsPublisher final : public Publisher {
   std::uint64_t dropped() const noexcept override;
   std::uint64_t rejected() const noexcept;
   std::uint64_t written() const noexcept;       ///< DataWriter::write() calls that succeeded
-  std::uint64_t write_errors() const noexcept;  ///< ... that failed
+  std::uint64_t write_errors() const noexcept override;  ///< ... that failed
   int matched() const;                          ///< readers currently matched (off the loop)
 
  private:
