@@ -1,6 +1,6 @@
 # Executables. Node processes: csc-master, csc-slave, csc-operator, and csc-node (any nodes,
 # several in one process). Tools: csc-sim,
-# csc-design, csc-launch. They sit side by side: csc-launch starts the nodes from its own
+# csc-design, csc-launch, csc-estop (emergency stop of a running trial). They sit side by side: csc-launch starts the nodes from its own
 # directory.
 foreach(role master slave operator node)
   add_executable(csc-${role} csc_${role}.cpp)
@@ -13,7 +13,9 @@ add_executable(csc-design csc_design.cpp)
 target_link_libraries(csc-design PRIVATE csc_runtime CLI11::CLI11 yaml-cpp)
 add_executable(csc-launch csc_launch.cpp)
 target_link_libraries(csc-launch PRIVATE csc_node CLI11::CLI11)
-foreach(t csc-sim csc-design csc-launch)
+add_executable(csc-estop csc_estop.cpp)
+target_link_libraries(csc-estop PRIVATE csc_node CLI11::CLI11)
+foreach(t csc-sim csc-design csc-launch csc-estop)
   target_compile_options(${t} PRIVATE ${CSC_WARNINGS})
   target_compile_definitions(${t} PRIVATE CSC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot")
 endforeach()

@@ -223,6 +223,10 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     std::map<std::string, PeerView> peers;
     std::atomic<std::int64_t> start_at{0};
     std::atomic<bool> stop_cmd{false}, estop{false};
+    std::mutex estop_mu;
+    std::string estop_by;  // who sent the emergency stop, and why (under estop_mu)
+    std::string final_message;  // what the status reports and the summary keeps (under msg_mu)
+    std::mutex msg_mu;
     auto control = transport->make_control_channel(node->name);
     control->on_status([&](const transport::NodeStatus& s, std::int64_t arrival) {
       if (s.node == node->name) return;
@@ -242,7 +246,22 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       } else if (c.kind == transport::CommandKind::Stop) {
         stop_cmd.store(true);
       } else {
+        std::string by;
+        {
+          std::lock_guard<std::mutex> l(estop_mu);
+          if (!estop_by.empty()) return;  // taken (and relayed) already
+          estop_by = by = c.from + (c.reason.empty() ? "" : " (" + c.reason + ")");
+        }
         estop.store(true);
+        {
+          std::lock_guard<std::mutex> l(msg_mu);
+          final_message = "emergency stop from " + by;  // the acknowledgement csc-estop waits for
+        }
+        // Relay it on this node's own writer, matched with every peer since the trial began: a
+        // peer the sender has not discovered yet stops now, not when discovery completes.
+        transport::TrialCommand relay = c;
+        relay.reason = c.reason.empty() ? "relayed by " + node->name : c.reason + ", relayed by " + node->name;
+        control->send_command(relay);
       }
     });
 
@@ -255,8 +274,6 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     std::atomic<bool> status_run{true};
     std::atomic<std::int64_t> t0_for_status{0};
     std::atomic<std::uint64_t> overruns_live{0};  // written by the loop, read by the status thread
-    std::string final_message;
-    std::mutex msg_mu;
     std::thread status_thread([&] {
       transport::NodeStatus st;
       st.node = node->name;
@@ -280,7 +297,9 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
         st.latency_ms = msec(lat);
         const Fault f = rt.fault();
         const std::uint64_t losses = rt.peer_losses(), reengaged = rt.reengagements();
-        if (f != Fault::None && f != Fault::Stopped && (f != reported || losses != losses_seen)) {
+        if (estop.load()) {
+          // The emergency stop's message stands: it is what csc-estop waits for.
+        } else if (f != Fault::None && f != Fault::Stopped && (f != reported || losses != losses_seen)) {
           reported = f;
           const std::string m = fault_message(rt, *trial);
           log->warn("{}", m);
@@ -316,8 +335,14 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     int code = kExitOk;
     std::int64_t last_start_sent = 0;
     std::int64_t join_t0 = 0;  // != 0: the trial already runs; this node joins it (no Ready/Start)
+    bool estop_in_wait = false;
     while (true) {
-      if (g_signal.load() || stop_cmd.load() || estop.load()) {
+      if (estop.load()) {
+        code = kExitSafeStop;  // before the start: the device was never driven
+        estop_in_wait = true;
+        break;
+      }
+      if (g_signal.load() || stop_cmd.load()) {
         code = kExitInterrupted;
         break;
       }
@@ -384,6 +409,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     }
 
     LoopStats loop_stats;
+    double estop_t_s = -1;          // trial time of the emergency stop, s (< 0: none in the loop)
     Fault end_fault = Fault::None;  // the fault that ended (or marked) the run, before the final stop
     if (code == kExitOk) {
       // The control loop, on its own thread with real-time settings.
@@ -415,7 +441,13 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
         while (true) {
           const std::int64_t now = sched.wait();
           if (now >= end || g_signal.load(std::memory_order_relaxed) || stop_cmd.load(std::memory_order_relaxed)) break;
-          if (estop.load(std::memory_order_relaxed)) rt.stop();
+          if (estop.load(std::memory_order_relaxed)) {
+            // Emergency stop: zero the device now, record that period (command 0), and end.
+            rt.stop();
+            rt.tick(now, now - sched.deadline_ns(), last_compute);
+            estop_t_s = static_cast<double>(now - t0) * 1e-9;
+            break;
+          }
           rt.tick(now, now - sched.deadline_ns(), last_compute);
           const std::int64_t done = monotonic_ns();
           last_compute = done - now;
@@ -437,6 +469,22 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       if (end_fault != Fault::None && end_fault != Fault::Stopped) code = kExitSafeStop;
       if (loop_stats.ticks && trial->overrun == OverrunPolicy::Stop && loop_stats.overruns) code = kExitSafeStop;
     }
+    if (estop_in_wait || estop_t_s >= 0) {
+      code = kExitSafeStop;
+      std::string by;
+      {
+        std::lock_guard<std::mutex> l(estop_mu);
+        by = estop_by;
+      }
+      char m[256];
+      if (estop_t_s >= 0)
+        std::snprintf(m, sizeof m, "emergency stop from %s at t = %.3f s: device zeroed", by.c_str(), estop_t_s);
+      else
+        std::snprintf(m, sizeof m, "emergency stop from %s before the start: device never driven", by.c_str());
+      log->warn("{}", m);
+      std::lock_guard<std::mutex> l(msg_mu);
+      final_message = m;
+    }
     rt.stop();
     rec.close();
     state.store(code == kExitOk || code == kExitInterrupted ? transport::NodeState::Done : transport::NodeState::Failed);
@@ -446,7 +494,9 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       msg = final_message;
       if (msg.empty() && end_fault != Fault::None && end_fault != Fault::Stopped) msg = fault_message(rt, *trial);
       // Peer-loss history with the final counts (the status thread may have missed the last change).
-      if (end_fault == Fault::PeerLost) msg = fault_message(rt, *trial);
+      if (estop_in_wait || estop_t_s >= 0) {
+        // the emergency stop's message stands
+      } else if (end_fault == Fault::PeerLost) msg = fault_message(rt, *trial);
       else if (end_fault == Fault::None && rt.reengagements() > 0) msg = reengaged_message(rt, *trial);
     }
     write_summary(out_dir + "/" + node->name + ".summary.yaml", *trial, *node, rt, end_fault, loop_stats, rr, &rec, code, msg,
@@ -462,8 +512,10 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     if (rt.publish_dropped() > 0 || rt.publish_write_errors() > 0)
       log->warn("outputs: {} samples dropped (hand-off queue full), {} refused by the middleware; peers saw them missing",
                 rt.publish_dropped(), rt.publish_write_errors());
-    // Let the launcher and the peers see the final state.
-    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    // Let the launcher and the peers see the final state; after an emergency stop (device already
+    // zero, recording closed) long enough for a csc-estop that discovers this node late to see
+    // the acknowledgement.
+    std::this_thread::sleep_for(std::chrono::milliseconds(estop.load() ? 1500 : 300));
     finish_status();
     log->info("done: exit code {}{}", code, msg.empty() ? "" : " (" + msg + ")");
     return code;

@@ -19,6 +19,6 @@ gtest_discover_tests(test_multihost DISCOVERY_TIMEOUT 60
 
 add_executable(test_restart test_restart.cpp)
 target_link_libraries(test_restart PRIVATE csc_test_deps)
-add_dependencies(test_restart csc-master csc-slave csc-operator csc-sim)
+add_dependencies(test_restart csc-master csc-slave csc-operator csc-sim csc-launch csc-estop)
 gtest_discover_tests(test_restart DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)

@@ -1,5 +1,5 @@
-// Restarts over Fast DDS on loopback: operator, master and slave as three processes; the slave
-// is SIGKILLed mid-trial and started again. The master ramps to zero (safe state), recognises
+// Restarts and emergency stops over Fast DDS on loopback: operator, master and slave as three
+// processes. Restart: the slave is SIGKILLed mid-trial and started again. The master ramps to zero (safe state), recognises
 // the new incarnation, and re-engages it without a jump; the new slave process joins the
 // running trial (no Ready/Start) on the trial's clock, and tracks the master again by the end.
 #include <gtest/gtest.h>
@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <thread>
 
 #include "runtime/recording.hpp"
 #include "support/dds_trial.hpp"
@@ -198,4 +199,68 @@ TEST(Restart, KilledSlaveRestartsJoinsAndIsReengagedWithoutAJump) {
   EXPECT_NEAR(xs, 1.0 * xm, 0.03 * std::abs(xm));
   EXPECT_NEAR(xs, xs_sim, 0.05 * std::abs(xs_sim));
   EXPECT_NEAR(col(new_slave, "t_s").back(), t.back(), 0.05) << "the joined slave ends with the trial";
+}
+
+// Emergency stop over DDS: csc-estop sent mid-trial reaches every node (three processes
+// started by csc-launch); each zeroes its device at once — its last recorded period has command
+// 0 and safety gain 0 — flushes its recording, writes its summary and exits with code 5; the
+// nodes stop within a few periods of each other, long before the trial's end; no csc process
+// and no shared-memory file of this run is left.
+TEST(EStop, EveryNodeZeroesItsDeviceFlushesAndExits) {
+  test::Leftovers guard;
+  test::TempDir dir("estop");
+  const test::Isolation iso(13);
+  const auto sets = test::cat(iso.sets(), {"--set", "trial.duration_s=20", "--set", "runtime.ready_timeout_s=30"});
+  const pid_t launch = test::spawn_tagged(
+      test::cat({exe("csc-launch"), kTrial, "--output", dir / "run", "--no-live"}, sets), dir / "launch.out");
+  bool ran = false;
+  for (int i = 0; i < 600 && !ran; ++i) {
+    std::this_thread::sleep_for(100ms);
+    ran = lines_of(dir / "run/master.csv") > 2500 && lines_of(dir / "run/slave.csv") > 2500;
+  }
+  ASSERT_TRUE(ran) << "the trial never ran: " << text_of(dir / "launch.out");
+
+  const auto t_send = std::chrono::steady_clock::now();
+  const auto estop = test::run(test::cat({exe("csc-estop"), kTrial, "--reason", "test"}, sets), 30s, dir / "estop.out");
+  const int launch_code = test::wait_or_kill(launch, 30s);
+  const double launch_done_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_send).count();
+  const std::string launch_out = text_of(dir / "launch.out");
+  std::printf("--- csc-estop ---\n%s--- csc-launch ---\n%s", estop.output.c_str(), launch_out.c_str());
+  EXPECT_EQ(estop.exit_code, 0) << "every node acknowledges";
+  EXPECT_NE(estop.output.find("3 of 3 nodes acknowledged"), std::string::npos);
+  EXPECT_EQ(launch_code, 5) << "nodes ended in the safe state";
+  EXPECT_LT(launch_done_s, 10.0) << "every process exits soon after the stop (the trial had ~17 s left)";
+  EXPECT_GT(launch_done_s, 1.0) << "stopped nodes keep reporting for 1.5 s so that a late csc-estop sees them";
+  guard.expect_none();
+
+  std::vector<double> stop_t;
+  for (const char* n : {"operator", "master", "slave"}) {
+    const YAML::Node s = YAML::LoadFile(dir / (std::string("run/") + n + ".summary.yaml"));
+    EXPECT_EQ(s["exit_code"].as<int>(), 5) << n;
+    const std::string msg = s["message"].as<std::string>();
+    EXPECT_EQ(msg.rfind("emergency stop from csc-estop (test", 0), 0u) << n << ": " << msg;
+    EXPECT_NE(msg.find(" at t = "), std::string::npos) << n << ": stopped in the loop: " << msg;
+    EXPECT_TRUE(s["device_zeroed"].as<bool>()) << n;
+    EXPECT_EQ(s["recording"]["dropped"].as<int>(), 0) << n;
+    const auto rec = runtime::read_recording(dir / (std::string("run/") + n + ".csv"));
+    const auto& t = col(rec, "t_s");
+    const auto& cmd = col(rec, "command_1");
+    const auto& gain = col(rec, "safety_gain");
+    ASSERT_GT(t.size(), 2500u) << n;
+    EXPECT_EQ(t.size(), s["recording"]["rows"].as<std::size_t>()) << n << ": every row written is in the file (flushed)";
+    EXPECT_EQ(cmd.back(), 0.0) << n << ": the last period commands zero";
+    EXPECT_EQ(gain.back(), 0.0) << n;
+    EXPECT_LT(t.back(), 15.0) << n << ": stopped long before the trial's end";
+    stop_t.push_back(t.back());
+    if (std::string(n) != "operator") {
+      double driven = 0;  // positive control: the device was driven before the stop
+      for (std::size_t i = 0; i + 1 < cmd.size(); ++i) driven = std::max(driven, std::abs(cmd[i]));
+      EXPECT_GT(driven, 1e-3) << n << ": the device was never driven, so 'zeroed' would prove nothing";
+    }
+  }
+  const double spread = *std::max_element(stop_t.begin(), stop_t.end()) - *std::min_element(stop_t.begin(), stop_t.end());
+  std::printf("e-stop: nodes' last rows at t = %.3f / %.3f / %.3f s (spread %.1f ms); launcher done %.2f s after csc-estop "
+              "started\n",
+              stop_t[0], stop_t[1], stop_t[2], spread * 1e3, launch_done_s);
+  EXPECT_LT(spread, 0.1) << "nodes relay the command: every node stops within a few periods (without the relay: 0.55 s once)";
 }
