@@ -55,6 +55,7 @@ runtime:
   priority: 80
   cpu: -1
   overrun_policy: skip
+  max_consecutive_overruns: 50    # loop watchdog: stop safely after 50 overruns in a row (0: never)
   stagger_loops: true
   start_delay_s: 0.5
   ready_timeout_s: 20
@@ -72,6 +73,7 @@ nodes:
     device: {type: linear_joint_sim, plant: nominal}
   slave:
     process: ""                   # a name shared by the nodes that run in one process
+    inject_busy: {from_s: 1.0, for_s: 0.5, extra_us: 0}  # fault injection (0 = off): extra_us ≥ 1000 overruns every tick
     network: {backend: fastdds}   # a node may override any key of network:
     device:
       type: linear_joint_sim

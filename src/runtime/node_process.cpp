@@ -95,7 +95,8 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                rr.memory_locked ? "true" : "false", rr.warnings.size());
   std::fprintf(f,
                "loop:\n  ticks: %llu\n  rate_hz: %.4f\n  period_s: %.9g\n  overruns: %llu\n  overrun_fraction: %.6f\n"
-               "  missed_deadlines: %llu\n  max_consecutive_overruns: %llu\n"
+               "  missed_deadlines: %llu\n  max_consecutive_overruns: %llu\n  overrun_policy: %s\n"
+               "  watchdog_consecutive_overruns: %llu  # runtime.max_consecutive_overruns (0: off)\n"
                "  period_error_us: {p50: %.1f, p99: %.1f, max: %.1f, mean: %.2f}\n"
                "  compute_us: {p50: %.1f, p99: %.1f, max: %.1f}\n"
                "  stalls_over_1ms: %llu\n  stalls_over_5ms: %llu\n",
@@ -103,7 +104,8 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                static_cast<unsigned long long>(ls.overruns),
                ls.ticks ? static_cast<double>(ls.overruns) / static_cast<double>(ls.ticks) : 0.0,
                static_cast<unsigned long long>(ls.missed_deadlines),
-               static_cast<unsigned long long>(ls.max_consecutive_overruns), us(pe.quantile_ns(0.5)),
+               static_cast<unsigned long long>(ls.max_consecutive_overruns), to_string(trial.overrun),
+               static_cast<unsigned long long>(trial.max_consecutive_overruns), us(pe.quantile_ns(0.5)),
                us(pe.quantile_ns(0.99)), us(pe.max_ns()), pe.mean_ns() * 1e-3, us(cp.quantile_ns(0.5)),
                us(cp.quantile_ns(0.99)), us(cp.max_ns()), static_cast<unsigned long long>(pe.count_above(1'000'000)),
                static_cast<unsigned long long>(pe.count_above(5'000'000)));
@@ -410,6 +412,8 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
 
     LoopStats loop_stats;
     double estop_t_s = -1;          // trial time of the emergency stop, s (< 0: none in the loop)
+    double overrun_stop_t_s = -1;   // trial time the overrun policy or the watchdog stopped the loop
+    bool watchdog_tripped = false;
     Fault end_fault = Fault::None;  // the fault that ended (or marked) the run, before the final stop
     if (code == kExitOk) {
       // The control loop, on its own thread with real-time settings.
@@ -424,7 +428,11 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
         const std::int64_t first = join_t0 != 0 ? first_deadline_after(t0 + trial->loop_phase_ns(node->spec.index),
                                                                        trial->period_ns, monotonic_ns() + 10'000'000)
                                                 : t0 + trial->loop_phase_ns(node->spec.index);
-        PeriodicSchedule sched(first, trial->period_ns, trial->overrun);
+        PeriodicSchedule sched(first, trial->period_ns, trial->overrun, trial->max_consecutive_overruns);
+        // Fault injection window on the monotonic clock (inject_busy), or none.
+        const auto& inj = node->inject_busy;
+        const std::int64_t busy_from = t0 + static_cast<std::int64_t>(inj.from_s * 1e9);
+        const std::int64_t busy_to = busy_from + static_cast<std::int64_t>(std::min(inj.for_s, 1e6) * 1e9);
         const std::int64_t end = trial->duration_s > 0 ? t0 + static_cast<std::int64_t>(trial->duration_s * 1e9)
                                                        : INT64_MAX;
         // Device and delay lines start just before the first deadline.
@@ -449,9 +457,22 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
             break;
           }
           rt.tick(now, now - sched.deadline_ns(), last_compute);
+          if (inj.extra_ns > 0 && now >= busy_from && now < busy_to) {
+            const std::int64_t until = monotonic_ns() + inj.extra_ns;
+            while (monotonic_ns() < until) {
+            }
+          }
           const std::int64_t done = monotonic_ns();
           last_compute = done - now;
-          if (!sched.finish(done)) break;  // overrun policy "stop"
+          if (!sched.finish(done)) {
+            // Overrun policy "stop", or the loop watchdog: zero the device now and record it.
+            rt.stop();
+            const std::int64_t z = monotonic_ns();
+            rt.tick(z, z - sched.deadline_ns(), last_compute);
+            overrun_stop_t_s = static_cast<double>(z - t0) * 1e-9;
+            watchdog_tripped = sched.watchdog_tripped();
+            break;
+          }
           overruns_live.store(sched.stats().overruns, std::memory_order_relaxed);
           if (rt.fault() != Fault::None && rt.fault() != Fault::Stopped &&
               state.load(std::memory_order_relaxed) == transport::NodeState::Running)
@@ -467,7 +488,21 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       for (const auto& w : rr.warnings) log->warn("realtime: {}", w);
       if (g_signal.load() || stop_cmd.load()) code = kExitInterrupted;
       if (end_fault != Fault::None && end_fault != Fault::Stopped) code = kExitSafeStop;
-      if (loop_stats.ticks && trial->overrun == OverrunPolicy::Stop && loop_stats.overruns) code = kExitSafeStop;
+      if (overrun_stop_t_s >= 0) {
+        code = kExitSafeStop;
+        char m[256];
+        if (watchdog_tripped)
+          std::snprintf(m, sizeof m,
+                        "loop watchdog: %llu overruns in a row (runtime.max_consecutive_overruns %llu): device zeroed at t = "
+                        "%.3f s",
+                        static_cast<unsigned long long>(loop_stats.max_consecutive_overruns),
+                        static_cast<unsigned long long>(trial->max_consecutive_overruns), overrun_stop_t_s);
+        else
+          std::snprintf(m, sizeof m, "overrun policy stop: the loop overran at t = %.3f s: device zeroed", overrun_stop_t_s);
+        log->warn("{}", m);
+        std::lock_guard<std::mutex> l(msg_mu);
+        final_message = m;
+      }
     }
     if (estop_in_wait || estop_t_s >= 0) {
       code = kExitSafeStop;
@@ -494,8 +529,8 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       msg = final_message;
       if (msg.empty() && end_fault != Fault::None && end_fault != Fault::Stopped) msg = fault_message(rt, *trial);
       // Peer-loss history with the final counts (the status thread may have missed the last change).
-      if (estop_in_wait || estop_t_s >= 0) {
-        // the emergency stop's message stands
+      if (estop_in_wait || estop_t_s >= 0 || overrun_stop_t_s >= 0) {
+        // the emergency stop's or the loop watchdog's message stands
       } else if (end_fault == Fault::PeerLost) msg = fault_message(rt, *trial);
       else if (end_fault == Fault::None && rt.reengagements() > 0) msg = reengaged_message(rt, *trial);
     }

@@ -18,8 +18,9 @@ double LoopStats::rate_hz() const noexcept {
   return static_cast<double>(ticks - 1) * 1e9 / static_cast<double>(last_wake_ns - first_wake_ns);
 }
 
-PeriodicSchedule::PeriodicSchedule(std::int64_t t0_ns, std::int64_t period_ns, OverrunPolicy policy) noexcept
-    : t0_(t0_ns), period_(period_ns), policy_(policy), deadline_(t0_ns) {}
+PeriodicSchedule::PeriodicSchedule(std::int64_t t0_ns, std::int64_t period_ns, OverrunPolicy policy,
+                                   std::uint64_t max_consecutive_overruns) noexcept
+    : t0_(t0_ns), period_(period_ns), policy_(policy), deadline_(t0_ns), max_consecutive_(max_consecutive_overruns) {}
 
 std::int64_t PeriodicSchedule::wait() noexcept {
   sleep_until_ns(deadline_);
@@ -38,6 +39,10 @@ bool PeriodicSchedule::finish(std::int64_t end_ns) noexcept {
     ++stats_.overruns;
     ++consecutive_;
     if (consecutive_ > stats_.max_consecutive_overruns) stats_.max_consecutive_overruns = consecutive_;
+    if (max_consecutive_ > 0 && consecutive_ >= max_consecutive_) {
+      tripped_ = true;
+      return false;
+    }
     if (policy_ == OverrunPolicy::Stop) return false;
     if (policy_ == OverrunPolicy::Skip) {
       // Next deadline strictly in the future.

@@ -35,7 +35,11 @@ struct LoopStats {
 
 class PeriodicSchedule {
  public:
-  PeriodicSchedule(std::int64_t t0_ns, std::int64_t period_ns, OverrunPolicy policy) noexcept;
+  /// `max_consecutive_overruns` > 0: a watchdog — finish() returns false once that many ticks
+  /// in a row have overrun, whatever the policy (a loop that cannot keep its rate any more,
+  /// like libfranka's communication-constraints stop). 0: no watchdog.
+  PeriodicSchedule(std::int64_t t0_ns, std::int64_t period_ns, OverrunPolicy policy,
+                   std::uint64_t max_consecutive_overruns = 0) noexcept;
 
   /// Sleeps until the next deadline and returns the wake time (CLOCK_MONOTONIC).
   std::int64_t wait() noexcept;
@@ -46,6 +50,8 @@ class PeriodicSchedule {
   std::int64_t deadline_ns() const noexcept { return deadline_; }
   std::int64_t period_ns() const noexcept { return period_; }
   std::uint64_t consecutive_overruns() const noexcept { return consecutive_; }
+  /// True once finish() returned false because of the consecutive-overrun watchdog.
+  bool watchdog_tripped() const noexcept { return tripped_; }
   const LoopStats& stats() const noexcept { return stats_; }
 
  private:
@@ -55,6 +61,8 @@ class PeriodicSchedule {
   std::int64_t deadline_;
   std::int64_t wake_ = 0;
   std::uint64_t consecutive_ = 0;
+  std::uint64_t max_consecutive_;
+  bool tripped_ = false;
   LoopStats stats_;
 };
 

@@ -221,6 +221,11 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     const std::string pol = r->choice_or("overrun_policy", "skip", {"skip", "catch_up", "stop"},
                                          {"what an overrun does to the missed deadlines"});
     t->overrun = pol == "skip" ? OverrunPolicy::Skip : pol == "catch_up" ? OverrunPolicy::CatchUp : OverrunPolicy::Stop;
+    t->max_consecutive_overruns = static_cast<std::uint64_t>(r->integer_or(
+        "max_consecutive_overruns", 50,
+        {"", 0, 1000000, false,
+         "loop watchdog: stop the node safely (device zeroed, exit 5) after this many overruns in a row, whatever "
+         "overrun_policy says; 50 at 1 kHz is a loop late for 50 ms, half a peer timeout of 0.1 s; 0: never"}));
     t->stagger_loops = r->boolean_or("stagger_loops", true,
                                      {"offset node i's deadlines by i·period/nodes so co-located loops do not collide"});
     t->start_delay_s = r->number_or("start_delay_s", 0.5, {"s", 0.15, 10, false, "start lead after the start command"});
@@ -259,6 +264,13 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     n.process = ns.text_or("process", "", {"process to run in with the other nodes naming it (one DDS participant)"});
     if (!n.process.empty()) check_identifier(ns, "process", n.process);
     assign_process(*t, n, ns, processes_per_host);
+    if (auto b = ns.optional_section("inject_busy", {"fault injection: extra computation in every tick of a time window"})) {
+      n.inject_busy.from_s = b->number_or("from_s", 0, {"s", 0, 1e6, false, "start of the window, trial time"});
+      n.inject_busy.for_s = b->number_or("for_s", 1e6, {"s", 0, 1e6, false, "length of the window"});
+      n.inject_busy.extra_ns = static_cast<std::int64_t>(
+          b->number("extra_us", {"us", 0, 1e6, false, "busy-wait added after each tick (≥ the period: every tick overruns)"}) *
+          1e3);
+    }
     n.spec.name = n.name;
     n.spec.role = r.role;
     n.spec.index = index++;

@@ -30,6 +30,12 @@ struct TrialNode {
   transport::NetworkSettings network;  ///< the trial's network: with this node's overrides
   std::string host;     ///< machine the node runs on (`nodes.<n>.host`; "" = any): csc-launch --host
   std::string process;  ///< name of the process the node runs in (see ProcessGroup)
+  /// Fault injection (`nodes.<n>.inject_busy`): after every tick in [from, from + for) the loop
+  /// busy-waits this long, as a loop whose computation no longer fits the period would. 0: off.
+  struct BusyInjection {
+    double from_s = 0, for_s = 0;  ///< trial time window, s
+    std::int64_t extra_ns = 0;     ///< busy time added to each tick, ns
+  } inject_busy;
 };
 
 /// Nodes that run in one process, sharing one DDS participant (one sender thread, local
@@ -56,6 +62,8 @@ struct Trial {
   transport::NetworkSettings network;
   RealtimeSettings realtime;
   OverrunPolicy overrun = OverrunPolicy::Skip;
+  /// Loop watchdog: a node stops safely after this many consecutive overruns (0: never).
+  std::uint64_t max_consecutive_overruns = 50;
   bool stagger_loops = true;         ///< spread co-located node loops over the period (see loop_phase_ns)
   double start_delay_s = 0.5;        ///< nodes start this long after the start command arrives
   double ready_timeout_s = 20;       ///< how long a node waits for its peers

@@ -264,3 +264,46 @@ TEST(EStop, EveryNodeZeroesItsDeviceFlushesAndExits) {
               stop_t[0], stop_t[1], stop_t[2], spread * 1e3, launch_done_s);
   EXPECT_LT(spread, 0.1) << "nodes relay the command: every node stops within a few periods (without the relay: 0.55 s once)";
 }
+
+// The loop watchdog over DDS: busy work injected into the slave's loop from t = 1 s (every
+// tick 1.5 ms longer than its 1 ms period) makes every tick overrun; after 20 in a row
+// (runtime.max_consecutive_overruns) the slave zeroes its device, records that period and exits
+// 5; its master sees the peer lost and ramps to zero. Before the injection the slave ran
+// normally (positive control: no overrun streak near the limit).
+TEST(LoopWatchdog, ABusySlaveStopsSafelyAfterNConsecutiveOverruns) {
+  test::Leftovers guard;
+  test::TempDir dir("watchdog");
+  const test::Isolation iso(14);
+  const auto sets = test::cat(iso.sets(), {"--set", "trial.duration_s=4", "--set", "runtime.max_consecutive_overruns=20",
+                                           "--set", "nodes.slave.inject_busy.from_s=1.0", "--set",
+                                           "nodes.slave.inject_busy.extra_us=1500"});
+  const auto launch = test::run(test::cat({exe("csc-launch"), kTrial, "--output", dir / "run", "--no-live"}, sets), 90s,
+                                dir / "launch.out");
+  std::printf("%s", launch.output.c_str());
+  EXPECT_EQ(launch.exit_code, 5);
+  guard.expect_none();
+
+  const YAML::Node s = YAML::LoadFile(dir / "run/slave.summary.yaml");
+  EXPECT_EQ(s["exit_code"].as<int>(), 5);
+  const std::string msg = s["message"].as<std::string>();
+  EXPECT_NE(msg.find("loop watchdog: 20 overruns in a row (runtime.max_consecutive_overruns 20)"), std::string::npos) << msg;
+  EXPECT_EQ(s["loop"]["max_consecutive_overruns"].as<int>(), 20);
+  EXPECT_EQ(s["loop"]["watchdog_consecutive_overruns"].as<int>(), 20);
+  const auto rec = runtime::read_recording(dir / "run/slave.csv");
+  const auto& t = col(rec, "t_s");
+  const auto& cmd = col(rec, "command_1");
+  ASSERT_GT(t.size(), 900u) << "the slave ran normally until the injection";
+  EXPECT_EQ(cmd.back(), 0.0) << "the last period commands zero";
+  EXPECT_EQ(col(rec, "safety_gain").back(), 0.0);
+  double driven = 0;
+  for (std::size_t i = 0; i + 1 < cmd.size(); ++i) driven = std::max(driven, std::abs(cmd[i]));
+  EXPECT_GT(driven, 1e-3) << "positive control: the device was driven before the stop";
+  // 20 ticks of ≥ 1.5 ms each after t = 1 s: the stop comes 30 ms later, bounded by 0.3 s (stalls).
+  std::printf("watchdog: slave stopped at t = %.3f s (injection from 1.000 s)\n", t.back());
+  EXPECT_GT(t.back(), 1.0 + 20 * 1.5e-3 - 2e-3);
+  EXPECT_LT(t.back(), 1.3);
+
+  const YAML::Node m = YAML::LoadFile(dir / "run/master.summary.yaml");
+  EXPECT_EQ(m["fault"].as<std::string>(), "peer lost") << m["message"].as<std::string>();
+  EXPECT_LE(m["loop"]["max_consecutive_overruns"].as<int>(), 5) << "the master's own loop kept its rate";
+}

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "config/value.hpp"
+#include "runtime/clock.hpp"
 #include "runtime/node_runtime.hpp"
 #include "runtime/trial.hpp"
 #include "support/reference.hpp"
@@ -488,4 +489,50 @@ TEST(NodeRuntime, ReengagementKeysAreReadTypedAndRangeChecked) {
       EXPECT_EQ(e.key(), b.substr(0, b.find('='))) << e.what();
     }
   }
+}
+
+// The loop watchdog of PeriodicSchedule on deadlines in the past (wait() returns at once, the
+// tick "ends" when the test says): it stops after exactly N overruns in a row under every
+// policy, and never when every other tick is on time (the positive control: the same number
+// of overruns, not in a row).
+TEST(PeriodicSchedule, WatchdogStopsAfterNConsecutiveOverrunsOnly) {
+  using runtime::OverrunPolicy;
+  using runtime::PeriodicSchedule;
+  constexpr std::int64_t kPeriod = 1'000'000;  // ns
+  const std::int64_t t0 = runtime::monotonic_ns() - 10'000'000'000;  // 10 s ago: no sleeping
+  for (OverrunPolicy pol : {OverrunPolicy::Skip, OverrunPolicy::CatchUp}) {
+    PeriodicSchedule s(t0, kPeriod, pol, 5);
+    int ticks = 0;
+    bool go = true;
+    while (go && ticks < 100) {
+      s.wait();
+      ++ticks;
+      go = s.finish(s.deadline_ns() + 3 * kPeriod);  // every tick ends 2 periods late
+    }
+    EXPECT_FALSE(go) << runtime::to_string(pol);
+    EXPECT_EQ(ticks, 5) << runtime::to_string(pol);
+    EXPECT_TRUE(s.watchdog_tripped());
+    EXPECT_EQ(s.stats().max_consecutive_overruns, 5u);
+
+    PeriodicSchedule alt(t0, kPeriod, pol, 5);
+    for (int i = 0; i < 40; ++i) {
+      alt.wait();
+      const bool late = i % 2 == 0;
+      ASSERT_TRUE(alt.finish(late ? alt.deadline_ns() + 3 * kPeriod : alt.deadline_ns() + kPeriod / 2))
+          << runtime::to_string(pol) << " tick " << i;
+    }
+    EXPECT_FALSE(alt.watchdog_tripped());
+    EXPECT_EQ(alt.stats().overruns, 20u);
+    EXPECT_EQ(alt.stats().max_consecutive_overruns, 1u);
+  }
+  // 0 = no watchdog; the "stop" policy still stops at the first overrun, without the watchdog.
+  PeriodicSchedule off(t0, kPeriod, OverrunPolicy::Skip, 0);
+  for (int i = 0; i < 50; ++i) {
+    off.wait();
+    ASSERT_TRUE(off.finish(off.deadline_ns() + 3 * kPeriod));
+  }
+  PeriodicSchedule stop(t0, kPeriod, OverrunPolicy::Stop, 5);
+  stop.wait();
+  EXPECT_FALSE(stop.finish(stop.deadline_ns() + 3 * kPeriod));
+  EXPECT_FALSE(stop.watchdog_tripped());
 }
