@@ -31,6 +31,9 @@ struct DeviceInfo {
   bool has_force_sensor = false;    ///< `DeviceState::force` is meaningful
   bool has_button = false;          ///< `DeviceState::button` is meaningful (deadman)
   std::string position_unit = "rad";  ///< "rad" or "m"
+  /// Command watchdog, as real amplifiers and Quanser HIL boards have: with no `write` for this
+  /// long the device zeroes its output by itself (a node that died cannot command zero). 0: none.
+  std::int64_t command_timeout_ns = 0;
 };
 
 /// What the device measured at one instant.

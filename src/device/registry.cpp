@@ -1,5 +1,9 @@
 #include "device/registry.hpp"
 
+#include <cmath>
+
+#include "device/simulated.hpp"
+
 // Simulated devices beyond the built-in ones live in device/sims/<name>.{hpp,cpp} and
 // declare register_<name>(DeviceRegistry&); each adds its header and its call below.
 #include "device/sims/constant_force_nd.hpp"
@@ -58,6 +62,14 @@ std::unique_ptr<Device> DeviceRegistry::create(const config::Section& cfg, const
     cfg.fail("type", "unknown device type '" + type + "'; known types: " + (known.empty() ? "(none)" : known));
   std::unique_ptr<Device> dev = factory(cfg, ctx);
   if (!dev) cfg.fail("type", "the factory of device type '" + type + "' returned no device");
+  if (auto* sim = dynamic_cast<SimulatedDevice*>(dev.get())) {
+    // Every simulated device has the watchdog a real amplifier has (DeviceInfo::command_timeout_ns).
+    const double timeout_s = cfg.number_or(
+        "command_timeout_s", 0.1,
+        {"s", 0, 60, false,
+         "watchdog: with no command for this long the device zeroes its output by itself (a dead node cannot); 0: none"});
+    sim->set_command_timeout_ns(static_cast<std::int64_t>(std::llround(timeout_s * 1e9)));
+  }
   const int dof = dev->info().dof;
   if (dof < 1 || dof > kMaxJoints)
     cfg.fail("type", "device type '" + type + "' reports " + std::to_string(dof) + " joints; expected 1 to " +

@@ -14,7 +14,9 @@ void SimulatedDevice::start(std::int64_t t0_ns) {
   t0_ns_ = t0_ns;
   t_plant_ns_ = t0_ns;
   held_.fill(0.0);
-  steps_ = dropped_ = writes_ = nonfinite_ = saturated_ = 0;
+  steps_ = dropped_ = writes_ = nonfinite_ = saturated_ = expiries_ = 0;
+  last_write_ns_ = t0_ns;
+  expired_ = false;
   reset_physics();
 }
 
@@ -31,6 +33,11 @@ void SimulatedDevice::read(std::int64_t now_ns, DeviceState& out) noexcept {
       ok = false;
       break;
     }
+    if (info_.command_timeout_ns > 0 && !expired_ && t_plant_ns_ - last_write_ns_ >= info_.command_timeout_ns) {
+      held_.fill(0.0);  // nobody commands the device any more: stop driving it
+      expired_ = true;
+      ++expiries_;
+    }
     advance(static_cast<double>(t_plant_ns_ - t0_ns_) * 1e-9, h, held_);
     t_plant_ns_ += step_ns_;
     ++n;
@@ -42,8 +49,10 @@ void SimulatedDevice::read(std::int64_t now_ns, DeviceState& out) noexcept {
   out.ok = out.ok && ok;
 }
 
-void SimulatedDevice::write(std::int64_t /*now_ns*/, const double* command) noexcept {
+void SimulatedDevice::write(std::int64_t now_ns, const double* command) noexcept {
   ++writes_;
+  last_write_ns_ = now_ns;
+  expired_ = false;
   if (command == nullptr) {
     held_.fill(0.0);
     ++nonfinite_;

@@ -14,6 +14,10 @@
 //
 // Commands. `write` saturates each joint at `info().command_limit`; a non-finite value is
 // replaced by 0 and counted in `nonfinite_commands()`. `zero_output` holds 0.
+//
+// Watchdog (`info().command_timeout_ns` > 0): a step that begins that long after the last
+// `write` holds 0 instead of the last command — the plant stops being driven by itself, as an
+// amplifier whose watchdog expired; counted in `watchdog_expiries()`; the next write re-arms it.
 #pragma once
 
 #include <array>
@@ -49,6 +53,10 @@ class SimulatedDevice : public Device {
   std::uint64_t saturated_commands() const noexcept { return saturated_; }
   /// The command held now (after saturation), joint `j`.
   double held_command(int j = 0) const noexcept { return held_[static_cast<std::size_t>(j)]; }
+  /// Sets the command watchdog (0: none); before `start`.
+  void set_command_timeout_ns(std::int64_t timeout_ns) noexcept { info_.command_timeout_ns = timeout_ns; }
+  /// Times the watchdog zeroed the output because writes stopped, since `start`.
+  std::uint64_t watchdog_expiries() const noexcept { return expiries_; }
 
  protected:
   /// `step_ns` > 0.
@@ -72,6 +80,9 @@ class SimulatedDevice : public Device {
   std::uint64_t writes_ = 0;
   std::uint64_t nonfinite_ = 0;
   std::uint64_t saturated_ = 0;
+  std::int64_t last_write_ns_ = 0;  // clock time of the last write (start: t0)
+  bool expired_ = false;            // the watchdog holds 0 until the next write
+  std::uint64_t expiries_ = 0;
 };
 
 }  // namespace csc::device

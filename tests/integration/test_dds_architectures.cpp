@@ -83,6 +83,9 @@ void follows_offline_simulation(const Scenario& sc, const std::vector<std::strin
     const YAML::Node s = YAML::LoadFile(dir / ("dds/" + n + ".summary.yaml"));
     EXPECT_EQ(s["exit_code"].as<int>(), 0) << n;
     EXPECT_LT(s["loop"]["overrun_fraction"].as<double>(), 0.05) << n;
+    // Every queued sample went out: a refused write (e.g. a wrong instance key) silences a peer.
+    EXPECT_EQ(s["publish_write_errors"].as<int>(), 0) << n;
+    EXPECT_EQ(s["publish_dropped"].as<int>(), 0) << n;
     if (n.rfind("slave", 0) != 0) continue;
     ++slaves;
 

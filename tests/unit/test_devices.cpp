@@ -528,3 +528,56 @@ TEST(JointSim, NonlinearTermsAndDisturbanceEnterTheAcceleration) {
   EXPECT_NEAR(st.velocity[0] / 1e-5, a, 1e-3 * std::abs(a));
   csc::config::check_unknown_keys(v);
 }
+
+// ---------------------------------------------------------------------------------------
+// Command watchdog (DeviceInfo::command_timeout_ns): a device nobody commands any more stops
+// being driven by itself. Reference: the same model stepped by hand, with the command until
+// the timeout and 0 after it; positive control: the same device written every period keeps
+// its command (and one write re-arms the watchdog).
+TEST(Watchdog, AnUncommandedSimulatedDeviceZeroesItsOutputAfterItsTimeout) {
+  auto dflt = make("device: {type: qube_servo2_sim}\n");
+  EXPECT_EQ(dflt.dev->info().command_timeout_ns, 100 * kMs) << "on by default: 0.1 s";
+
+  auto m = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0.05}\n");
+  auto& sim = as<SimulatedDevice>(m);
+  EXPECT_EQ(m.dev->info().command_timeout_ns, 50 * kMs);
+  model::LinearJoint ref(model::JointModel{0, -7.1429, 0.2656});
+  const std::int64_t t0 = 7 * kMs;
+  m.dev->start(t0);
+  DeviceState s;
+  const double u = 2.0;
+  m.dev->write(t0, &u);  // the node's last command, then it dies
+  for (int k = 1; k <= 200; ++k) {
+    m.dev->read(t0 + k * kMs, s);  // step k-1 began at t0 + (k-1) ms
+    ref.step(k - 1 < 50 ? u : 0.0, 1e-3);
+    if (k == 50) EXPECT_EQ(sim.held_command(), u) << "still within the timeout";
+  }
+  EXPECT_EQ(sim.held_command(), 0.0);
+  EXPECT_EQ(sim.watchdog_expiries(), 1u);
+  EXPECT_DOUBLE_EQ(s.position[0], ref.position());
+  EXPECT_DOUBLE_EQ(s.velocity[0], ref.velocity());
+  EXPECT_LT(std::abs(s.velocity[0]), 0.5 * 2.0 * 0.2656 / 7.1429) << "the joint is coasting down, not driven";
+
+  // Written every period: no expiry over the same 200 ms, the command held.
+  auto c = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0.05}\n");
+  auto& csim = as<SimulatedDevice>(c);
+  c.dev->start(t0);
+  for (int k = 1; k <= 200; ++k) {
+    c.dev->write(t0 + (k - 1) * kMs, &u);
+    c.dev->read(t0 + k * kMs, s);
+  }
+  EXPECT_EQ(csim.held_command(), u);
+  EXPECT_EQ(csim.watchdog_expiries(), 0u);
+  // After an expiry, one write re-arms it.
+  m.dev->write(t0 + 200 * kMs, &u);
+  m.dev->read(t0 + 201 * kMs, s);
+  EXPECT_EQ(sim.held_command(), u);
+  // 0 disables it.
+  auto off = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0}\n");
+  auto& osim = as<SimulatedDevice>(off);
+  off.dev->start(t0);
+  off.dev->write(t0, &u);
+  off.dev->read(t0 + 1000 * kMs, s);
+  EXPECT_EQ(osim.held_command(), u);
+  EXPECT_EQ(osim.watchdog_expiries(), 0u);
+}
