@@ -1,4 +1,5 @@
 #include "config/section.hpp"
+#include "config/excerpt.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -32,7 +33,7 @@ std::string join(const std::vector<std::string>& v, const char* sep) {
 }
 
 std::string show(const Value& v) {
-  if (v.is_scalar()) return v.quoted ? "the string \"" + v.scalar + "\"" : "'" + v.scalar + "'";
+  if (v.is_scalar()) return v.quoted ? "the string \"" + excerpt(v.scalar) + "\"" : "'" + excerpt(v.scalar) + "'";
   return v.kind_name();
 }
 

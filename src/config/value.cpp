@@ -1,10 +1,12 @@
 #include "config/value.hpp"
+#include "config/excerpt.hpp"
 
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/exceptions.h>
 #include <yaml-cpp/mark.h>
 #include <yaml-cpp/parser.h>
 
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -67,8 +69,9 @@ class TreeBuilder : public YAML::EventHandler {
   Value take() { return std::move(root_); }
   int documents() const { return documents_; }
 
-  void OnDocumentStart(const YAML::Mark&) override {
-    if (++documents_ > 1) throw ConfigError(Mark{source_, 0, 0}, "", "several YAML documents in one file; expected one");
+  void OnDocumentStart(const YAML::Mark& m) override {
+    // Named at the second document's start (its `---`), so the error points at the stray part.
+    if (++documents_ > 1) throw ConfigError(mk(m), "", "several YAML documents in one file; expected one");
   }
   void OnDocumentEnd() override {}
   void OnNull(const YAML::Mark& m, YAML::anchor_t anchor) override {
@@ -303,6 +306,25 @@ void apply_override(Value& root, const std::string& assignment) {
     cur = next;
     start = dot + 1;
   }
+}
+
+std::string excerpt(const std::string& text, std::size_t max_chars) {
+  std::string out;
+  std::size_t shown = 0;
+  for (char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    // Cut at a character boundary (not inside a UTF-8 sequence); the count is of bytes.
+    if (shown >= max_chars && (u & 0xC0) != 0x80) return out + "… (" + std::to_string(text.size()) + " bytes)";
+    if (c == '\n') out += "\\n";
+    else if (c == '\t') out += "\\t";
+    else if (u < 0x20 || u == 0x7f) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02x", u);
+      out += b;
+    } else out += c;
+    ++shown;
+  }
+  return out;
 }
 
 std::string to_yaml(const Value& v, int indent) {

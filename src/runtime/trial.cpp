@@ -1,6 +1,7 @@
 #include "runtime/trial.hpp"
 
 #include "config/number_text.hpp"
+#include "config/excerpt.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -60,10 +61,13 @@ namespace {
 using config::g17;
 
 void check_identifier(const config::Section& s, const std::string& key, const std::string& v) {
-  if (v.empty() || v.size() > 48) s.fail(key, "expected 1 to 48 characters, got \"" + v + "\"");
+  // Quoted through excerpt(): a runaway quoted string may hold the rest of the file.
+  if (v.empty() || v.size() > 48)
+    s.fail(key, "expected 1 to 48 characters, got \"" + config::excerpt(v) + "\"" +
+                    (v.size() > 60 ? "" : " (" + std::to_string(v.size()) + " bytes)"));
   for (char c : v)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-'))
-      s.fail(key, "expected letters, digits, '_' or '-', got \"" + v + "\"");
+      s.fail(key, "expected letters, digits, '_' or '-', got \"" + config::excerpt(v) + "\"");
 }
 
 // `network:` at the top, and again under a node to override it for that node (a node on
