@@ -1279,13 +1279,17 @@ TEST_F(Cyclone, MixedVendorsKeyedTopicSelectsInstances) {
   auto sb = cr->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", "nodeB"));
   auto all = cr->open_subscriber(keyed_spec(topic, StreamKind::Composite, "reader", ""));
   auto fb = fr->open_subscriber(keyed_spec(topic, StreamKind::Composite, "freader", "nodeB"));
-  ASSERT_TRUE(wait_until([&] { return fb->matched() >= 2 && pa->matched() >= 4 && pb->matched() >= 4; },
-                         5000ms));
-  // The writers really are the two vendors (Cyclone's discovery data of A's writer).
-  bool a_is_fast = false;
-  for (const auto& w : sa->matched_endpoints())
-    if (w.participant_guid == f->participant_info().guid) a_is_fast = true;
-  EXPECT_TRUE(a_is_fast);
+  // The writers really are the two vendors (Cyclone's discovery data of A's writer). Matching
+  // is seen from each side on its own schedule: the Fast DDS writer may count the Cyclone
+  // reader before that reader lists the writer, so wait for both views.
+  auto a_is_fast = [&] {
+    for (const auto& w : sa->matched_endpoints())
+      if (w.participant_guid == f->participant_info().guid) return true;
+    return false;
+  };
+  ASSERT_TRUE(wait_until([&] { return fb->matched() >= 2 && pa->matched() >= 4 && pb->matched() >= 4 && a_is_fast(); },
+                         5000ms))
+      << "a_is_fast " << a_is_fast();
   EXPECT_EQ(f->participant_info().guid.substr(0, 5), "01.0f");
   EXPECT_EQ(c->participant_info().guid.substr(0, 5), "01.10");
   check_keyed(*pa, *pb, *sa, *sb, *all);
