@@ -23,6 +23,17 @@ find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
 find_package(Threads REQUIRED)
 
+# Build time (CI builds everything from scratch on 2 cores): most of a translation unit's time
+# is spent parsing Eigen, the standard library and GoogleTest, so the heavy libraries and the
+# tests use precompiled headers; gold links the many debug-info executables faster than bfd.
+option(CSC_PRECOMPILED_HEADERS "Precompile the common heavy headers (Eigen, std, GoogleTest)" ON)
+set(CSC_PCH_HEADERS <Eigen/Dense> <algorithm> <cmath> <complex> <functional> <map> <memory> <string> <vector>)
+include(CheckLinkerFlag)
+check_linker_flag(CXX -fuse-ld=gold CSC_HAVE_GOLD)
+if(CSC_HAVE_GOLD)
+  add_link_options(-fuse-ld=gold)
+endif()
+
 # Warnings for our own code only (generated DDS code is compiled with the defaults).
 set(CSC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion)
 

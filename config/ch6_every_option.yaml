@@ -40,6 +40,7 @@ safety:
   reengage_hold_s: 0.25           # ... once its samples have flowed this long ...
   reengage_ramp_s: 1.0            # ... by ramping the coupling in over this
   allow_unstable_design: false
+  delay_guard: {band_s: 0.1, hold_s: 0.1}  # safe state when a link's measured delay leaves design ± band
 
 network:                          # loopback only: list the host's addresses and peers to leave it
   backend: fastdds
@@ -71,9 +72,11 @@ nodes:
     force: {from: sensor}
   master:
     device: {type: linear_joint_sim, plant: nominal}
+    limits: {velocity: 20, position_min: -3.2, position_max: 3.2}  # rad/s, rad: safe state beyond
   slave:
     process: ""                   # a name shared by the nodes that run in one process
     inject_busy: {from_s: 1.0, for_s: 0.5, extra_us: 0}  # fault injection (0 = off): extra_us ≥ 1000 overruns every tick
+    inject_faults: {from_s: 1.0, for_s: 0.5, nonfinite: 0, reorder: 0, duplicate: 0, seed: 1}  # sent-sample faults (0 = off)
     network: {backend: fastdds}   # a node may override any key of network:
     device:
       type: linear_joint_sim

@@ -44,6 +44,9 @@ void print_text(const csc::runtime::Trial& t) {
   for (const auto& p : r.delayed_roots) std::printf(" %s", cx(p).c_str());
   std::printf("\n  -> %s (spectral abscissa %.6g 1/s)\n", r.delayed_verdict.c_str(), r.spectral_abscissa);
   if (!r.delay_margin_computed) std::printf("delay margin: not computed\n");
+  else if (!r.delay_margin_complete)
+    std::printf("delay margin: at least x%.4g (the search stopped at its work limit; larger factors not checked)\n",
+                r.delay_margin_factor);
   else if (r.delay_margin_unbounded) std::printf("delay margin: unbounded (stable for every delay scaled up to x%g)\n", r.delay_margin_factor);
   else std::printf("delay margin: all delays may be scaled by x%.4g before a root reaches the imaginary axis\n", r.delay_margin_factor);
   std::printf("\npredicted steady state for a constant operator force (per N):\n");
@@ -89,7 +92,8 @@ void print_yaml(const csc::runtime::Trial& t) {
   e << YAML::Key << "delayed_verdict" << YAML::Value << r.delayed_verdict;
   e << YAML::Key << "spectral_abscissa" << YAML::Value << r.spectral_abscissa;
   e << YAML::Key << "delay_margin" << YAML::Value << YAML::BeginMap << YAML::Key << "unbounded" << YAML::Value
-    << r.delay_margin_unbounded << YAML::Key << "factor" << YAML::Value << r.delay_margin_factor << YAML::EndMap;
+    << r.delay_margin_unbounded << YAML::Key << "factor" << YAML::Value << r.delay_margin_factor
+    << YAML::Key << "complete" << YAML::Value << r.delay_margin_complete << YAML::EndMap;
   quantities("steady_state_per_newton", r.steady_state);
   e << YAML::Key << "warnings" << YAML::Value << r.warnings;
   e << YAML::EndMap;

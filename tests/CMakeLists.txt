@@ -8,6 +8,20 @@ target_compile_definitions(csc_test_deps INTERFACE
   CSC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference"
   CSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CSC_BINARY_DIR="${PROJECT_BINARY_DIR}")
+# One precompiled header for every test executable (they all compile with csc_test_deps' flags
+# only, so one PCH fits all): built once here, reused by each test (csc_test_pch()).
+if(CSC_PRECOMPILED_HEADERS)
+  # An executable (not an object library) so the header is compiled with -fPIE like the tests.
+  add_executable(csc_test_pch pch_anchor.cpp)
+  target_link_libraries(csc_test_pch PRIVATE csc_test_deps)
+  target_precompile_headers(csc_test_pch PRIVATE ${CSC_PCH_HEADERS} <gtest/gtest.h> <yaml-cpp/yaml.h>
+    <chrono> <filesystem> <fstream> <sstream> <thread>)
+endif()
+function(csc_test_pch target)
+  if(CSC_PRECOMPILED_HEADERS)
+    target_precompile_headers(${target} REUSE_FROM csc_test_pch)
+  endif()
+endfunction()
 add_subdirectory(unit)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
   add_subdirectory(integration)

@@ -7,3 +7,6 @@ add_library(csc_control STATIC csc_bilateral_law.cpp closed_loop.cpp loop_analys
 target_include_directories(csc_control PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(csc_control PUBLIC Eigen3::Eigen csc_config csc_design)
 target_compile_options(csc_control PRIVATE ${CSC_WARNINGS})
+if(CSC_PRECOMPILED_HEADERS)
+  target_precompile_headers(csc_control PRIVATE ${CSC_PCH_HEADERS})
+endif()

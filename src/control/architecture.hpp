@@ -70,6 +70,9 @@ struct DesignReport {
   bool delay_margin_computed = false;
   bool delay_margin_unbounded = false;
   double delay_margin_factor = 0;               ///< delays can be scaled by this before instability
+  /// false: the margin search stopped at its work limit (design::kDelayMarginWork) and
+  /// `delay_margin_factor` is only the largest factor verified.
+  bool delay_margin_complete = true;
   std::vector<Quantity> analysed_delays;        ///< the link delays the analysis used
   std::vector<Quantity> steady_state;           ///< predicted steady state per unit operator force
   std::vector<std::string> warnings;

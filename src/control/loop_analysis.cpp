@@ -24,6 +24,10 @@ void analyse_loop(const design::DelaySystem& sys, bool with_margin, DesignReport
     const design::DelayMargin m = design::delay_margin(sys);
     r.delay_margin_unbounded = m.unbounded;
     r.delay_margin_factor = m.factor;
+    r.delay_margin_complete = m.complete;
+    if (!m.complete)
+      r.warnings.push_back("delay margin search stopped at its work limit: only factors up to x" +
+                           std::to_string(m.factor) + " were verified");
   }
   r.truly_unstable = tv == design::Verdict::Stable && dv != design::Verdict::Stable;
   if (r.truly_unstable) r.warnings.push_back("Taylor model stable, true delayed loop NOT stable at the analysed delays");

@@ -282,7 +282,15 @@ CharacteristicRoots finish(const Prepared& P, std::vector<cd> roots, int count, 
   return r;
 }
 
-CharacteristicRoots roots_of(const Prepared& P, int count) {
+/// Work account of a search that solves many generators (delay_margin); roots_of() throws
+/// WorkExhausted instead of starting a solve that would exceed `limit`.
+struct WorkBudget {
+  double spent = 0.0;
+  double limit = INFINITY;
+};
+struct WorkExhausted {};
+
+CharacteristicRoots roots_of(const Prepared& P, int count, WorkBudget* budget = nullptr) {
   const auto n = static_cast<int>(P.A0.rows());
   if (P.delayed.empty()) {
     Eigen::EigenSolver<Eigen::MatrixXd> es(P.A0, false);
@@ -302,6 +310,11 @@ CharacteristicRoots roots_of(const Prepared& P, int count) {
   std::vector<cd> prev;
   int prev_N = 0;
   for (;;) {
+    if (budget) {
+      const double dim = n + static_cast<double>(r) * N;
+      if (budget->spent + dim * dim * dim > budget->limit) throw WorkExhausted{};
+      budget->spent += dim * dim * dim;
+    }
     Eigen::EigenSolver<Eigen::MatrixXd> es(generator(P, N), false);
     std::vector<cd> cur = refine_all(P, es.eigenvalues());
     if (static_cast<int>(cur.size()) > count) cur.resize(count);
@@ -356,38 +369,54 @@ std::complex<double> characteristic_determinant(const DelaySystem& sys, std::com
   return delta(prepare(sys), s).determinant();
 }
 
-DelayMargin delay_margin(const DelaySystem& sys, double max_factor) {
+DelayMargin delay_margin(const DelaySystem& sys, double max_factor, double work_limit) {
   if (!(std::isfinite(max_factor) && max_factor > 1.0))
     throw DesignError("delay_margin: max_factor must be finite and > 1");
   check_system(sys);
   const int count = std::max(4, static_cast<int>(sys.A0.rows()));
+  WorkBudget budget;
+  budget.limit = work_limit;
   auto unstable = [&](double f) {
-    return roots_of(prepare(scaled(sys, f)), count).spectral_abscissa >= 0.0;
+    return roots_of(prepare(scaled(sys, f)), count, &budget).spectral_abscissa >= 0.0;
   };
+  // `verified`: the largest factor known to bound the answer from below, returned if the
+  // budget runs out.
+  double verified = 0.0;
   auto bisect = [&](double lo, double hi) {  // lo stable, hi unstable
     while (hi - lo > 1e-6 * hi) {
       const double mid = 0.5 * (lo + hi);
       (unstable(mid) ? hi : lo) = mid;
+      verified = lo;
     }
     return 0.5 * (lo + hi);
   };
-  if (!unstable(1.0)) {
-    double lo = 1.0;
-    for (;;) {
-      const double f = std::min(lo * 1.1, max_factor);
-      if (unstable(f)) return {false, bisect(lo, f)};
-      if (f >= max_factor) return {true, max_factor};
-      lo = f;
+  auto result = [&](bool unbounded, double factor) {
+    return DelayMargin{unbounded, factor, true, budget.spent};
+  };
+  try {
+    if (!unstable(1.0)) {
+      double lo = 1.0;
+      verified = lo;
+      for (;;) {
+        const double f = std::min(lo * 1.1, max_factor);
+        if (unstable(f)) return result(false, bisect(lo, f));
+        if (f >= max_factor) return result(true, max_factor);
+        lo = f;
+        verified = lo;
+      }
     }
+    if (unstable(0.0)) return result(false, 0.0);
+    double lo = 0.0;
+    for (int i = 1; i <= 20; ++i) {
+      const double f = 0.05 * i;
+      if (unstable(f)) return result(false, bisect(lo, f));
+      lo = f;
+      verified = lo;
+    }
+    return result(false, bisect(0.95, 1.0));  // not reached: unstable(1) holds
+  } catch (const WorkExhausted&) {
+    return DelayMargin{false, verified, false, budget.spent};
   }
-  if (unstable(0.0)) return {false, 0.0};
-  double lo = 0.0;
-  for (int i = 1; i <= 20; ++i) {
-    const double f = 0.05 * i;
-    if (unstable(f)) return {false, bisect(lo, f)};
-    lo = f;
-  }
-  return {false, bisect(0.95, 1.0)};  // not reached: unstable(1) holds
 }
 
 Verdict verdict(double spectral_abscissa, double tol) {

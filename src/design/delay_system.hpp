@@ -65,12 +65,24 @@ CharacteristicRoots rightmost_roots(const DelaySystem& sys, int count = 8);
 ///    0.05, then bisection), i.e. the loop is stable for all factors in [0, factor);
 ///    0 if it is unstable already without delay.
 /// A crossing and re-crossing within one scan step is not detected.
+/// The work is bounded: every root computation costs about dim^3 for its collocation
+/// generator(s) of dimension dim, and the whole search may spend `kDelayMarginWork` (about three
+/// solves at the largest generator, 10–30 s here). Large scaled delays need large
+/// generators (the rightmost roots crowd towards the imaginary axis as the delay grows, e.g. a
+/// loop that is stable for every delay); when the budget runs out the search stops with
+/// complete = false and `factor` = the largest factor verified (stable at 1: every factor up
+/// to it was stable on the scan grid; unstable at 1: the loop is stable below it).
 struct DelayMargin {
   bool unbounded = false;
   double factor = 0.0;
+  bool complete = true;      ///< false: stopped at the work limit, `factor` is a lower bound
+  double work_dim3 = 0.0;    ///< work spent: sum of dim^3 over the generators solved
 };
 constexpr double kDefaultMaxDelayFactor = 100.0;
-DelayMargin delay_margin(const DelaySystem& sys, double max_factor = kDefaultMaxDelayFactor);
+/// Work limit of delay_margin(): sum over its generator eigenvalue solves of dim^3.
+constexpr double kDelayMarginWork = 3.0 * 1600.0 * 1600.0 * 1600.0;
+DelayMargin delay_margin(const DelaySystem& sys, double max_factor = kDefaultMaxDelayFactor,
+                         double work_limit = kDelayMarginWork);
 
 enum class Verdict { Stable, Marginal, Unstable };
 /// Stable if abscissa < -tol, Unstable if abscissa > tol, Marginal otherwise.

@@ -1,7 +1,9 @@
 // csc-teleop — a fixed-size histogram of durations for loop and latency statistics.
 //
-// 1 µs bins up to 50 ms plus an overflow bin and the exact maximum: percentiles without
-// storing samples and without allocating after construction.
+// 50 000 bins (1 µs each by default: up to 50 ms) plus an overflow bin and the exact maximum:
+// percentiles without storing samples and without allocating after construction. Values that
+// can be long (the age of a delayed sample) take wider bins, so their percentiles stay
+// resolved instead of falling into the overflow bin.
 #pragma once
 
 #include <algorithm>
@@ -13,15 +15,18 @@ namespace csc::runtime {
 
 class DurationHistogram {
  public:
-  static constexpr std::int64_t kBinNs = 1000;      ///< 1 µs
-  static constexpr std::size_t kBins = 50000;       ///< up to 50 ms
+  static constexpr std::int64_t kBinNs = 1000;      ///< default bin width: 1 µs
+  static constexpr std::size_t kBins = 50000;       ///< bins below the overflow bin
 
-  DurationHistogram() : bins_(std::make_unique<std::uint32_t[]>(kBins + 1)) {}
+  /// `bin_ns` ≥ 1: the histogram resolves values up to kBins × bin_ns.
+  explicit DurationHistogram(std::int64_t bin_ns = kBinNs)
+      : bins_(std::make_unique<std::uint32_t[]>(kBins + 1)), bin_ns_(bin_ns < 1 ? 1 : bin_ns) {}
   /// Copies allocate: not for the loop (statistics are copied out after it stops).
   DurationHistogram(const DurationHistogram& o) : DurationHistogram() { *this = o; }
   DurationHistogram& operator=(const DurationHistogram& o) {
     if (this != &o) {
       std::copy(o.bins_.get(), o.bins_.get() + kBins + 1, bins_.get());
+      bin_ns_ = o.bin_ns_;
       count_ = o.count_;
       sum_ = o.sum_;
       max_ = o.max_;
@@ -32,7 +37,7 @@ class DurationHistogram {
   /// Adds one value (negative values count as 0). Real-time safe.
   void add(std::int64_t ns) noexcept {
     if (ns < 0) ns = 0;
-    const std::size_t b = static_cast<std::size_t>(ns / kBinNs);
+    const std::size_t b = static_cast<std::size_t>(ns / bin_ns_);
     ++bins_[b < kBins ? b : kBins];
     ++count_;
     sum_ += static_cast<double>(ns);
@@ -48,17 +53,19 @@ class DurationHistogram {
     std::uint64_t acc = 0;
     for (std::size_t b = 0; b <= kBins; ++b) {
       acc += bins_[b];
-      if (acc >= target) return b == kBins ? max_ : std::min<std::int64_t>(static_cast<std::int64_t>(b + 1) * kBinNs, max_);
+      if (acc >= target) return b == kBins ? max_ : std::min<std::int64_t>(static_cast<std::int64_t>(b + 1) * bin_ns_, max_);
     }
     return max_;
   }
   /// Number of values strictly above `ns`.
   std::uint64_t count_above(std::int64_t ns) const noexcept {
     std::uint64_t acc = 0;
-    for (std::size_t b = static_cast<std::size_t>(std::max<std::int64_t>(ns, 0) / kBinNs) + 1; b <= kBins; ++b) acc += bins_[b];
+    for (std::size_t b = static_cast<std::size_t>(std::max<std::int64_t>(ns, 0) / bin_ns_) + 1; b <= kBins; ++b) acc += bins_[b];
     return acc;
   }
-  /// Adds every value of `o` (not real-time: loops over the bins).
+  /// Width of one bin, ns.
+  std::int64_t bin_ns() const noexcept { return bin_ns_; }
+  /// Adds every value of `o` (same bin width; not real-time: loops over the bins).
   void merge(const DurationHistogram& o) noexcept {
     for (std::size_t b = 0; b <= kBins; ++b) bins_[b] += o.bins_[b];
     count_ += o.count_;
@@ -74,6 +81,7 @@ class DurationHistogram {
 
  private:
   std::unique_ptr<std::uint32_t[]> bins_;
+  std::int64_t bin_ns_ = kBinNs;
   std::uint64_t count_ = 0;
   double sum_ = 0;
   std::int64_t max_ = 0;

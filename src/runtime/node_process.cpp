@@ -118,7 +118,7 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
     std::fprintf(f,
                  "  %s:\n    peer: %s\n    injected: \"%s\"\n    received: %llu\n    rejected_nonfinite: %llu\n"
                  "    rejected_fingerprint: %llu\n    rejected_shape: %llu\n    backend_dropped: %llu\n"
-                 "    lost_injected: %llu\n    overtaken: %llu\n    overflow: %llu\n    restarts: %llu\n    peer_losses: %llu\n"
+                 "    lost_injected: %llu\n    overtaken: %llu\n    duplicates: %llu\n    overflow: %llu\n    restarts: %llu\n    peer_losses: %llu\n"
                  "    latency_ms: {p50: %.4f, p99: %.4f, max: %.4f}\n    age_at_visibility_ms: {p50: %.4f, p99: %.4f, max: %.4f}\n"
                  "    rtt_ms: {p50: %.4f, p99: %.4f, count: %llu}\n",
                  node.spec.inputs[i].name.c_str(), node.spec.inputs[i].peer.c_str(),
@@ -126,7 +126,7 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                  static_cast<unsigned long long>(c.rejected_nonfinite), static_cast<unsigned long long>(c.rejected_fingerprint),
                  static_cast<unsigned long long>(c.rejected_shape), static_cast<unsigned long long>(c.backend_dropped),
                  static_cast<unsigned long long>(c.delay.lost), static_cast<unsigned long long>(c.delay.overtaken),
-                 static_cast<unsigned long long>(c.delay.overflow), static_cast<unsigned long long>(c.delay.restarts),
+                 static_cast<unsigned long long>(c.delay.duplicates), static_cast<unsigned long long>(c.delay.overflow), static_cast<unsigned long long>(c.delay.restarts),
                  static_cast<unsigned long long>(c.peer_losses),
                  msec(lat.quantile_ns(0.5)), msec(lat.quantile_ns(0.99)), msec(lat.max_ns()), msec(age.quantile_ns(0.5)),
                  msec(age.quantile_ns(0.99)), msec(age.max_ns()), msec(rtt.quantile_ns(0.5)), msec(rtt.quantile_ns(0.99)),
@@ -146,6 +146,10 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                static_cast<unsigned long long>(rt.publish_dropped()),
                static_cast<unsigned long long>(rt.publish_write_errors()),
                static_cast<unsigned long long>(rt.nonfinite_commands()));
+  const SendFaultCounters& sf = rt.send_fault_counters();
+  std::fprintf(f, "injected_send_faults: {streams: %zu, nonfinite: %llu, reordered: %llu, duplicated: %llu}\n",
+               node.spec.outputs.size(), static_cast<unsigned long long>(sf.nonfinite), static_cast<unsigned long long>(sf.reordered),
+               static_cast<unsigned long long>(sf.duplicated));
   if (rec)
     std::fprintf(f, "recording: {path: \"%s\", rows: %llu, dropped: %llu}\n", rec->path().c_str(),
                  static_cast<unsigned long long>(rec->rows_written()), static_cast<unsigned long long>(rec->rows_dropped()));
@@ -188,6 +192,30 @@ std::string fault_message(const NodeRuntime& rt, const Trial& trial) {
     case Fault::NonFiniteCommand: return "the law produced a non-finite command: device zeroed";
     case Fault::DeviceFault: return "the device reported a fault: command ramped to zero";
     case Fault::Stopped: return "stopped";
+    case Fault::DelayOutOfBand: {
+      const int i = rt.fault_input();
+      const auto& in = rt.spec().inputs[static_cast<std::size_t>(i < 0 ? 0 : i)];
+      char b[360];
+      std::snprintf(b, sizeof b,
+                    "delay guard: '%s' from %s seen with %.1f ms delay, outside the design's %.1f ± %.1f ms for %.0f ms "
+                    "(safety.delay_guard); device command ramped to zero in %.0f ms",
+                    in.name.c_str(), in.peer.c_str(), rt.fault_value() * 1e3, msec(in.design_delay_ns),
+                    msec(trial.safety.delay_band_ns), msec(trial.safety.delay_hold_ns), msec(trial.safety.ramp_down_ns));
+      return b;
+    }
+    case Fault::MotionLimit: {
+      const auto& ml = rt.spec().motion_limits;
+      char b[320];
+      if (rt.fault_was_velocity())
+        std::snprintf(b, sizeof b, "motion limit: joint %d velocity %.4g beyond the limit %.4g (nodes.%s.limits.velocity); "
+                      "device command ramped to zero in %.0f ms", rt.fault_joint() + 1, rt.fault_value(), ml.velocity,
+                      rt.spec().name.c_str(), msec(trial.safety.ramp_down_ns));
+      else
+        std::snprintf(b, sizeof b, "motion limit: joint %d position %.4g outside [%.4g, %.4g] (nodes.%s.limits); "
+                      "device command ramped to zero in %.0f ms", rt.fault_joint() + 1, rt.fault_value(), ml.position_min,
+                      ml.position_max, rt.spec().name.c_str(), msec(trial.safety.ramp_down_ns));
+      return b;
+    }
   }
   return "";
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace csc::runtime {
@@ -13,6 +14,8 @@ const char* to_string(Fault f) noexcept {
     case Fault::NonFiniteCommand: return "non-finite command";
     case Fault::DeviceFault: return "device fault";
     case Fault::Stopped: return "stopped";
+    case Fault::DelayOutOfBand: return "delay out of band";
+    case Fault::MotionLimit: return "motion limit";
   }
   return "?";
 }
@@ -51,6 +54,11 @@ NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw
     // In flight at once: every sample of the longest delay, with margin for a faster sender.
     const auto cap = static_cast<std::size_t>(ip.delay.max_delay_s() * rate_hz * 2.0) + 256;
     in.line = std::make_unique<transport::DelayLine>(ip.delay, cap);
+    // The age at visibility is the injected delay plus latency: bins wide enough that the
+    // longest delay (plus 1 s of network and stalls) stays below the overflow bin.
+    const double age_range_ns = (ip.delay.max_delay_s() + 1.0) * 1e9;
+    in.age = DurationHistogram(static_cast<std::int64_t>(
+        std::ceil(age_range_ns / static_cast<double>(DurationHistogram::kBins))));
     inputs_.push_back(std::move(in));
   }
   outputs_.reserve(spec_.outputs.size());
@@ -88,7 +96,11 @@ void NodeRuntime::reset_inputs(std::int64_t t0_ns) {
     in.offset = {};
     in.steady_since_ns = 0;
     in.silent = false;
+    in.out_of_band_since_ns = -1;
   }
+  fault_value_ = 0.0;
+  fault_joint_ = -1;
+  fault_velocity_ = false;
   fault_.store(Fault::None);
   fault_input_.store(-1);
   lost_input_.store(-1);
@@ -97,6 +109,10 @@ void NodeRuntime::reset_inputs(std::int64_t t0_ns) {
   device_zeroed_ = false;
   hold_command_.fill(0.0);
   fault_gain_ = 1.0;
+  // Each node of a trial draws its own fault sequence from the one configured seed.
+  fault_rng_ = transport::DelayRandom(spec_.send_faults.seed + 0x9E3779B97F4A7C15ull * (spec_.index + 1ull));
+  send_fault_counters_ = {};
+  for (auto& out : outputs_) out.holding = false;
 }
 
 void NodeRuntime::start(std::int64_t t0_ns) {
@@ -208,9 +224,41 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
         enter_fault(Fault::PeerLost, static_cast<int>(i));
       }
     }
+    // Delay guard (SafetySettings::delay_band_ns): the gains hold for the design delay only.
+    if (spec_.safety.delay_band_ns > 0 && in.spec.design_delay_ns >= 0 && in.line->current()) {
+      const std::int64_t err = in.last_delay_ns - in.spec.design_delay_ns;
+      if (err > spec_.safety.delay_band_ns || err < -spec_.safety.delay_band_ns) {
+        if (in.out_of_band_since_ns < 0) in.out_of_band_since_ns = now_ns;
+        if (now_ns - in.out_of_band_since_ns >= spec_.safety.delay_hold_ns &&
+            fault_.load(std::memory_order_relaxed) == Fault::None) {
+          fault_t_ns_ = now_ns;
+          fault_gain_ = gain_;
+          fault_value_ = static_cast<double>(in.last_delay_ns) * 1e-9;
+          enter_fault(Fault::DelayOutOfBand, static_cast<int>(i));
+        }
+      } else {
+        in.out_of_band_since_ns = -1;
+      }
+    }
   }
 
   device_.read(now_ns, state_);
+  if (spec_.motion_limits.active() && fault_.load(std::memory_order_relaxed) == Fault::None) {
+    const MotionLimits& ml = spec_.motion_limits;
+    for (int j = 0; j < device_.info().dof; ++j) {
+      const double x = state_.position[static_cast<std::size_t>(j)], v = state_.velocity[static_cast<std::size_t>(j)];
+      const bool fast = ml.velocity > 0 && std::abs(v) > ml.velocity;
+      if (fast || x < ml.position_min || x > ml.position_max) {
+        fault_t_ns_ = now_ns;
+        fault_gain_ = gain_;
+        fault_joint_ = j;
+        fault_velocity_ = fast;
+        fault_value_ = fast ? v : x;
+        enter_fault(Fault::MotionLimit, -1);
+        break;
+      }
+    }
+  }
   if (!state_.ok) {
     if (fault_.load(std::memory_order_relaxed) == Fault::None) {
       fault_t_ns_ = now_ns;
@@ -280,7 +328,9 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
       break;
     }
     case Fault::PeerLost:
-    case Fault::DeviceFault: {
+    case Fault::DeviceFault:
+    case Fault::DelayOutOfBand:
+    case Fault::MotionLimit: {
       // Holding stale remote inputs can diverge: ramp the last applied command to zero instead.
       const double r = spec_.safety.ramp_down_ns > 0
                            ? 1.0 - static_cast<double>(now_ns - fault_t_ns_) / static_cast<double>(spec_.safety.ramp_down_ns)
@@ -303,6 +353,8 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   if (gain_ == 0.0) device_.zero_output();
   else device_.write(now_ns, cmd.data());
 
+  const SendFaults& sf = spec_.send_faults;
+  const bool faults_on = sf.active() && step_.t_s >= sf.from_s && step_.t_s < sf.from_s + sf.for_s;
   for (std::size_t o = 0; o < outputs_.size(); ++o) {
     Output& out = outputs_[o];
     transport::Sample& s = step_.out[o];
@@ -320,7 +372,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
         s.h.echo_hold_ns = now_ns - a->arrival_ns;
       }
     }
-    out.pub->publish(s);
+    send(out, s, faults_on);
   }
 
   if (recorder_) {
@@ -355,6 +407,37 @@ void NodeRuntime::stop() noexcept {
   gain_ = 0.0;
   device_.zero_output();
   device_zeroed_ = true;
+}
+
+void NodeRuntime::send(Output& out, const transport::Sample& s, bool faulty) noexcept {
+  const SendFaults& sf = spec_.send_faults;
+  if (faulty) {
+    // One draw per sample selects at most one fault, so the three rates add up exactly.
+    const double u = fault_rng_.uniform();
+    if (u < sf.nonfinite) {
+      transport::Sample bad = s;
+      bad.v[0] = std::numeric_limits<double>::quiet_NaN();
+      out.pub->publish(bad);
+      ++send_fault_counters_.nonfinite;
+    } else if (u < sf.nonfinite + sf.reorder && !out.holding) {
+      out.held = s;  // sent after the next sample of this stream
+      out.holding = true;
+      ++send_fault_counters_.reordered;
+      return;
+    } else if (u < sf.nonfinite + sf.reorder + sf.duplicate) {
+      out.pub->publish(s);
+      out.pub->publish(s);
+      ++send_fault_counters_.duplicated;
+    } else {
+      out.pub->publish(s);
+    }
+  } else {
+    out.pub->publish(s);
+  }
+  if (out.holding) {
+    out.pub->publish(out.held);
+    out.holding = false;
+  }
 }
 
 std::uint64_t NodeRuntime::publish_dropped() const noexcept {

@@ -18,6 +18,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -41,6 +42,9 @@ struct InputPortSpec {
   int width = 1;                  ///< primary values expected per sample
   transport::DelayProfile delay;  ///< injected at this receiver
   bool watchdog = true;           ///< losing this peer puts the node in its safe state
+  /// One-way delay the gains were designed for on this link, ns (the delay guard compares the
+  /// measured delay with it); -1: none known (no guard on this input).
+  std::int64_t design_delay_ns = -1;
 };
 
 /// One outgoing stream of a node.
@@ -58,6 +62,44 @@ struct SafetySettings {
   bool reengage = true;                        ///< a lost peer whose samples come back is re-engaged
   std::int64_t reengage_hold_ns = 250'000'000;  ///< returned streams must arrive steadily this long first
   std::int64_t reengage_ramp_ns = 1'000'000'000;  ///< safety gain ramps 0 → 1 over this time (0: switch)
+  /// Delay guard: the delay an input's samples are seen with (visible tick − sender stamp, the
+  /// clock offset corrected from round trips: injected delay + network latency) may differ from
+  /// the design delay by at most this much, ns; outside the band for `delay_hold_ns` the node
+  /// ramps its command to zero and stays safe (Fault::DelayOutOfBand). 0: off.
+  std::int64_t delay_band_ns = 0;
+  std::int64_t delay_hold_ns = 100'000'000;
+};
+
+/// Motion limits of a node's device (`nodes.<n>.limits`), the same for every joint: a device
+/// moved by a hand can exceed what the design assumed. Checked on every period's device state;
+/// a violation ramps the command to zero and latches (Fault::MotionLimit).
+struct MotionLimits {
+  double velocity = 0.0;  ///< |ẋ| ≤ this, rad/s or m/s; 0: no velocity limit
+  double position_min = -std::numeric_limits<double>::infinity();  ///< rad or m
+  double position_max = std::numeric_limits<double>::infinity();   ///< rad or m
+  bool active() const noexcept {
+    return velocity > 0 || position_min > -std::numeric_limits<double>::infinity() ||
+           position_max < std::numeric_limits<double>::infinity();
+  }
+};
+
+/// Faults a node injects into what it SENDS (`nodes.<n>.inject_faults`), to exercise its peers'
+/// input checks over a real transport: within the trial-time window, every outgoing sample
+/// draws once (seeded, same numbers in csc-sim and over DDS) and is, with these probabilities,
+/// sent with a NaN first value, held back and sent after the next sample of its stream
+/// (out of order), or sent twice (duplicate). Off when every probability is 0.
+struct SendFaults {
+  double from_s = 0.0, for_s = 0.0;  ///< trial-time window, s
+  double nonfinite = 0.0;            ///< P(first value replaced by NaN)
+  double reorder = 0.0;              ///< P(held back behind the next sample)
+  double duplicate = 0.0;            ///< P(sent twice)
+  std::uint64_t seed = 1;
+  bool active() const noexcept { return nonfinite > 0 || reorder > 0 || duplicate > 0; }
+};
+
+/// What a node's SendFaults did (summed over its outputs).
+struct SendFaultCounters {
+  std::uint64_t nonfinite = 0, reordered = 0, duplicated = 0;
 };
 
 struct NodeSpec {
@@ -70,6 +112,8 @@ struct NodeSpec {
   std::vector<InputPortSpec> inputs;
   std::vector<OutputPortSpec> outputs;
   SafetySettings safety;
+  SendFaults send_faults;    ///< fault injection on the outputs (tests, rehearsals)
+  MotionLimits motion_limits;
 };
 
 /// Why a node is in its safe state.
@@ -79,6 +123,8 @@ enum class Fault : std::uint8_t {
   NonFiniteCommand,  ///< the law produced NaN/inf: device zeroed at once
   DeviceFault,       ///< the device reported a fault
   Stopped,           ///< stop or emergency stop requested
+  DelayOutOfBand,    ///< an input's measured delay left the design band (delay guard)
+  MotionLimit,       ///< the device moved faster or farther than NodeSpec::motion_limits
 };
 const char* to_string(Fault f) noexcept;
 
@@ -142,6 +188,12 @@ class NodeRuntime {
   int fault_input() const noexcept { return fault_input_.load(std::memory_order_acquire); }
   /// Input of the latest peer loss, -1 if none (still valid after a re-engagement).
   int lost_input() const noexcept { return lost_input_.load(std::memory_order_acquire); }
+  /// The measured value behind a DelayOutOfBand (delay, s) or MotionLimit (velocity or
+  /// position of `fault_joint()`) fault; read after the fault was seen.
+  double fault_value() const noexcept { return fault_value_; }
+  /// Joint of a MotionLimit fault; whether it was the velocity (true) or the position.
+  int fault_joint() const noexcept { return fault_joint_; }
+  bool fault_was_velocity() const noexcept { return fault_velocity_; }
   /// Times the node entered Fault::PeerLost.
   std::uint64_t peer_losses() const noexcept { return peer_losses_.load(std::memory_order_relaxed); }
   /// Times the node left Fault::PeerLost because its peers came back (ramp-in started).
@@ -158,6 +210,8 @@ class NodeRuntime {
   std::uint64_t publish_dropped() const noexcept;
   /// Samples the outputs' middleware failed to send (peers see them as missing).
   std::uint64_t publish_write_errors() const noexcept;
+  /// Faults injected into the outputs (NodeSpec::send_faults; read after the loop stopped).
+  const SendFaultCounters& send_fault_counters() const noexcept { return send_fault_counters_; }
   InputCounters input_counters(int i) const noexcept;
   /// One-way latency (arrival − stamp) histogram of an input, ns; corrected by the clock offset
   /// estimate once the peer's clock is seen to differ (see ClockOffset).
@@ -183,6 +237,7 @@ class NodeRuntime {
     std::int64_t best_rtt_ns = INT64_MAX;  ///< smallest round trip so far (the offset's sample)
     std::int64_t steady_since_ns = 0;      ///< arrival that ended the last gap > peer_timeout/2
     bool silent = false;                   ///< no arrival for more than peer_timeout now
+    std::int64_t out_of_band_since_ns = -1;  ///< delay guard: first tick outside the band, -1: inside
     ClockOffset offset;
     /// What to subtract from (receiver time − sender stamp): 0 while the clocks look shared.
     std::int64_t stamp_correction_ns() const noexcept { return offset.shared_clock() ? 0 : offset.offset_ns; }
@@ -191,7 +246,11 @@ class NodeRuntime {
     OutputPortSpec spec;
     std::unique_ptr<transport::Publisher> pub;
     std::uint64_t seq = 0;
+    bool holding = false;      ///< `held` waits to be sent after the next sample (reorder fault)
+    transport::Sample held{};
   };
+  /// Sends `s` through `out`, applying the send faults when `faulty` (see SendFaults).
+  void send(Output& out, const transport::Sample& s, bool faulty) noexcept;
   void drain(Input& in, std::int64_t now_ns) noexcept;
   void enter_fault(Fault f, int input) noexcept;
   /// True when every watched input arrives steadily and shows a value that arrived after its
@@ -232,6 +291,11 @@ class NodeRuntime {
   std::array<double, device::kMaxJoints> hold_command_{};  ///< last applied command (clamped, scaled)
   double gain_ = 1.0;
   std::uint64_t nonfinite_commands_ = 0;
+  transport::DelayRandom fault_rng_{1};
+  double fault_value_ = 0.0;
+  int fault_joint_ = -1;
+  bool fault_velocity_ = false;
+  SendFaultCounters send_fault_counters_;
   int law_columns_ = 0;
   bool device_zeroed_ = false;
 };

@@ -4,8 +4,10 @@
 #include "config/excerpt.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cctype>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "device/registry.hpp"
@@ -159,6 +161,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
 
   // links: the injected delays (receiver side); defaults come from the design.
   const control::LinkDelays defaults = t->arch->default_links();
+  t->design_delays = defaults;
   const auto links = top.optional_section("links", {"injected delay per directed link"});
   for (const auto& [name, T] : defaults) {
     transport::DelayProfile p;
@@ -199,6 +202,12 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
         1e9);
     t->allow_unstable = s->boolean_or("allow_unstable_design", false,
                                       {"run a design whose true delayed loop is unstable (simulation studies)"});
+    if (auto g = s->optional_section("delay_guard", {"safe state when a link's measured delay leaves the design band"})) {
+      t->safety.delay_band_ns = static_cast<std::int64_t>(std::llround(
+          g->number("band_s", {"s", 0, 60, true, "allowed |measured one-way delay - design delay| per input"}) * 1e9));
+      t->safety.delay_hold_ns = static_cast<std::int64_t>(std::llround(
+          g->number_or("hold_s", 0.1, {"s", 0, 60, false, "outside the band this long: safe state"}) * 1e9));
+    }
   }
   if (t->report.truly_unstable && !t->allow_unstable)
     throw config::ConfigError(design.mark(), "design",
@@ -275,6 +284,29 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
           b->number("extra_us", {"us", 0, 1e6, false, "busy-wait added after each tick (≥ the period: every tick overruns)"}) *
           1e3);
     }
+    if (auto l = ns.optional_section("limits", {"motion limits of the node's device (every joint): safe state beyond them"})) {
+      MotionLimits& ml = n.spec.motion_limits;
+      ml.velocity = l->number_or("velocity", 0, {"rad/s or m/s", 0, 1e6, false, "|velocity| limit (0: none)"});
+      ml.position_min = l->number_or("position_min", -1e300, {"rad or m", -1e300, 1e300, false, "lowest position"});
+      ml.position_max = l->number_or("position_max", 1e300, {"rad or m", -1e300, 1e300, false, "highest position"});
+      // The key absent: no limit on that side (MotionLimits uses infinities for that).
+      if (!l->has("position_min")) ml.position_min = -std::numeric_limits<double>::infinity();
+      if (!l->has("position_max")) ml.position_max = std::numeric_limits<double>::infinity();
+      if (ml.position_min >= ml.position_max)
+        l->fail("position_max", "must be above position_min (" + g17(ml.position_min) + ")");
+    }
+    if (auto f = ns.optional_section("inject_faults", {"fault injection: corrupted, reordered and duplicated samples sent by this node"})) {
+      SendFaults& sf = n.spec.send_faults;
+      sf.from_s = f->number_or("from_s", 0, {"s", 0, 1e6, false, "start of the window, trial time"});
+      sf.for_s = f->number_or("for_s", 1e6, {"s", 0, 1e6, false, "length of the window"});
+      sf.nonfinite = f->number_or("nonfinite", 0, {"", 0, 1, false, "probability that a sent sample carries NaN"});
+      sf.reorder = f->number_or("reorder", 0, {"", 0, 1, false, "probability that a sample is sent after the next one"});
+      sf.duplicate = f->number_or("duplicate", 0, {"", 0, 1, false, "probability that a sample is sent twice"});
+      sf.seed = static_cast<std::uint64_t>(f->integer_or("seed", 1, {"", 0, 9007199254740992.0, false, "seed of the draws"}));
+      if (sf.nonfinite + sf.reorder + sf.duplicate >= 1.0)
+        throw config::ConfigError(f->mark(), f->path(), "nonfinite + reorder + duplicate must be < 1 (one draw per sample selects at most one fault), got " +
+                                                  std::to_string(sf.nonfinite + sf.reorder + sf.duplicate));
+    }
     n.spec.name = n.name;
     n.spec.role = r.role;
     n.spec.index = index++;
@@ -292,6 +324,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
       auto it = t->links.find(link);
       if (it == t->links.end()) throw std::logic_error("architecture " + arch_name + " has no link " + link);
       in.delay = it->second;
+      in.design_delay_ns = static_cast<std::int64_t>(std::llround(t->design_delays.at(link) * 1e9));
       n.spec.inputs.push_back(in);
     }
     for (const auto& op : r.outputs) {
@@ -324,7 +357,9 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
   c += ";peer_timeout_ns=" + std::to_string(t->safety.peer_timeout_ns) +
        ";ramp_down_ns=" + std::to_string(t->safety.ramp_down_ns) + ";reengage=" + (t->safety.reengage ? "1" : "0") +
        ";reengage_hold_ns=" + std::to_string(t->safety.reengage_hold_ns) +
-       ";reengage_ramp_ns=" + std::to_string(t->safety.reengage_ramp_ns) + ";trial=" + t->id;
+       ";reengage_ramp_ns=" + std::to_string(t->safety.reengage_ramp_ns) +
+       ";delay_band_ns=" + std::to_string(t->safety.delay_band_ns) + ";delay_hold_ns=" + std::to_string(t->safety.delay_hold_ns) +
+       ";trial=" + t->id;
   t->canonical = c;
   t->fingerprint = fnv1a64(c);
   for (auto& n : t->nodes) n.spec.fingerprint = t->fingerprint;

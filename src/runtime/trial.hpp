@@ -56,6 +56,7 @@ struct Trial {
   control::DesignReport report;
   std::map<std::string, transport::DelayProfile> links;  ///< link name → injected delay
   control::LinkDelays analysed_delays;                   ///< what the stability report used
+  control::LinkDelays design_delays;                     ///< the delays the gains were designed for
   std::vector<TrialNode> nodes;
   SafetySettings safety;
   bool allow_unstable = false;

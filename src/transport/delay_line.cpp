@@ -79,6 +79,8 @@ bool DelayLine::update(std::int64_t now_ns) noexcept {
       has_current_ = true;
       ++counters_.visible;
       changed = true;
+    } else if (p.epoch == current_epoch_ && p.sample.h.seq == current_.h.seq) {
+      ++counters_.duplicates;
     } else {
       ++counters_.overtaken;
     }

@@ -16,6 +16,7 @@ struct DelayLineCounters {
   std::uint64_t arrived = 0;     ///< samples pushed
   std::uint64_t lost = 0;        ///< dropped by the injected Bernoulli loss
   std::uint64_t overtaken = 0;   ///< became visible after a newer sequence: discarded
+  std::uint64_t duplicates = 0;  ///< same sender epoch and sequence as the current sample: discarded
   std::uint64_t overflow = 0;    ///< buffer full (delay × rate exceeded the capacity): dropped
   std::uint64_t visible = 0;     ///< samples that became the current value
   std::uint64_t restarts = 0;    ///< sender incarnations seen after the first

@@ -1,24 +1,28 @@
 # Integration tests: real processes over DDS on loopback. Serial, with wide time bounds.
 add_executable(test_dds_trial test_dds_trial.cpp)
 target_link_libraries(test_dds_trial PRIVATE csc_test_deps)
+csc_test_pch(test_dds_trial)
 add_dependencies(test_dds_trial csc-launch csc-node csc-master csc-slave csc-operator csc-sim csc-design)
 gtest_discover_tests(test_dds_trial DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
 
 add_executable(test_dds_architectures test_dds_architectures.cpp)
 target_link_libraries(test_dds_architectures PRIVATE csc_test_deps)
+csc_test_pch(test_dds_architectures)
 add_dependencies(test_dds_architectures csc-launch csc-node csc-master csc-slave csc-operator csc-sim)
 gtest_discover_tests(test_dds_architectures DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
 
 add_executable(test_multihost test_multihost.cpp)
 target_link_libraries(test_multihost PRIVATE csc_test_deps)
+csc_test_pch(test_multihost)
 add_dependencies(test_multihost csc-launch csc-node csc-master csc-slave csc-operator csc-sim)
 gtest_discover_tests(test_multihost DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
 
 add_executable(test_restart test_restart.cpp)
 target_link_libraries(test_restart PRIVATE csc_test_deps)
+csc_test_pch(test_restart)
 add_dependencies(test_restart csc-master csc-slave csc-operator csc-sim csc-launch csc-estop)
 gtest_discover_tests(test_restart DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <thread>
 
 #include "runtime/recording.hpp"
@@ -306,4 +307,137 @@ TEST(LoopWatchdog, ABusySlaveStopsSafelyAfterNConsecutiveOverruns) {
   const YAML::Node m = YAML::LoadFile(dir / "run/master.summary.yaml");
   EXPECT_EQ(m["fault"].as<std::string>(), "peer lost") << m["message"].as<std::string>();
   EXPECT_LE(m["loop"]["max_consecutive_overruns"].as<int>(), 5) << "the master's own loop kept its rate";
+}
+
+// Faults during a trial over Fast DDS (three processes, ch6_delay, T = 0.5 s both ways):
+// 20 % random loss on both links, a delay spike on master→slave (0.5 → 0.65 s for 0.5 s from
+// t = 4 s, inside the design's delay margin), uniform jitter ±3 ms on slave→master (samples
+// overtake each other), and master and slave each sending 2 % NaN samples, 2 % duplicates and
+// 2 % out-of-order samples from t = 1 s to 9 s. The loops keep their rate; every NaN is rejected,
+// duplicates and overtaken samples are discarded, each counted; no NaN reaches a device; no
+// peer is declared lost; the trial reaches the steady state x_s = (λ_m/λ_s)·x_m that csc-sim
+// reaches for the same file (where the same faults are drawn from the same seeds).
+TEST(FaultInjection, LossSpikesDuplicatesReorderingAndNaNsAreDiscardedAndTheTrialStaysStable) {
+  test::Leftovers guard;
+  test::TempDir dir("faults");
+  const test::Isolation iso(15);
+  const std::string trial = dir / "faults.yaml";
+  {
+    std::ofstream f(trial);
+    f << text_of(kTrial) << R"(
+links:
+  master_to_slave:
+    delay:
+      type: piecewise
+      interpolation: step
+      points: [[0, 0.5], [4, 0.65], [4.5, 0.5]]
+      loss: {probability: 0.2}
+      seed: 3
+  slave_to_master:
+    delay:
+      T_s: 0.5
+      jitter: {type: uniform, half_width_s: 0.003}
+      loss: {probability: 0.2}
+      seed: 4
+)";
+  }
+  constexpr double kP = 0.02, kFor = 8.0, kDur = 14.0;  // the inject_faults and duration set below
+  std::vector<std::string> sets = test::cat(iso.sets(), {"--set", "trial.duration_s=14", "--set", "nodes.master.device.input_limit=5"});
+  for (const char* n : {"master", "slave"})
+    for (const std::string kv : {"from_s=1", "for_s=8", "nonfinite=0.02", "reorder=0.02", "duplicate=0.02"})
+      sets = test::cat(sets, {"--set", std::string("nodes.") + n + ".inject_faults." + kv});
+
+  // The design says the loop is stable at the largest delays of these links (the report
+  // analyses time-varying links at their maximum): checked, not assumed.
+  const auto design = test::run(test::cat({exe("csc-design"), trial, "--format", "yaml"}, sets), 120s, dir / "design.out");
+  ASSERT_EQ(design.exit_code, 0) << design.output;
+  const YAML::Node report = YAML::Load(design.output);
+  ASSERT_TRUE(report["delayed_verdict"]) << design.output;
+  ASSERT_EQ(report["delayed_verdict"].as<std::string>(), "stable") << design.output;
+
+  const auto launch = test::run(test::cat({exe("csc-launch"), trial, "--output", dir / "run", "--no-live"}, sets), 120s,
+                                dir / "launch.out");
+  std::printf("%s", launch.output.c_str());
+  ASSERT_EQ(launch.exit_code, 0) << launch.output;
+  guard.expect_none();
+
+  const double injected_window = kFor * 1000;  // samples per output stream in the window
+  const double sd = std::sqrt(injected_window * kP * (1 - kP));
+  std::map<std::string, YAML::Node> sum;
+  for (const char* n : {"operator", "master", "slave"}) {
+    sum[n] = YAML::LoadFile(dir / (std::string("run/") + n + ".summary.yaml"));
+    EXPECT_EQ(sum[n]["exit_code"].as<int>(), 0) << n;
+    EXPECT_EQ(sum[n]["fault"].as<std::string>(), "none") << n << ": " << sum[n]["message"].as<std::string>();
+    EXPECT_EQ(sum[n]["engagement"]["peer_losses"].as<int>(), 0) << n << ": 20 % loss is no peer loss";
+    // The loop kept its rate: about duration × 1 kHz ticks, no long overrun streak.
+    EXPECT_NEAR(sum[n]["loop"]["ticks"].as<double>(), kDur * 1000, 0.02 * kDur * 1000) << n;
+    EXPECT_LT(sum[n]["loop"]["max_consecutive_overruns"].as<int>(), 50) << n;
+  }
+  for (const char* n : {"master", "slave"}) {
+    const YAML::Node inj = sum[n]["injected_send_faults"];
+    const double outputs = inj["streams"].as<double>();  // each output stream draws per sample
+    ASSERT_GE(outputs, 1) << n;
+    for (const char* k : {"nonfinite", "reordered", "duplicated"}) {
+      const double v = inj[k].as<double>();
+      EXPECT_NEAR(v, outputs * injected_window * kP, 5 * std::sqrt(outputs) * sd) << n << " " << k;
+      EXPECT_GT(v, 0) << "positive control: faults were injected";
+    }
+  }
+  // Receivers: per input from a faulty peer, what was discarded and why. Every output of a
+  // sender has one consumer (master → slave and operator, slave → master), so the sums over all
+  // receivers' inputs from a sender match what the sender injected.
+  auto from_peer = [&](const std::string& tx, const char* key, const std::string& only_rx = "") {
+    double total = 0;
+    for (const auto& [rx, node] : sum)
+      if (only_rx.empty() || rx == only_rx)
+        for (const auto& in : node["inputs"])
+          if (in.second["peer"].as<std::string>() == tx) total += in.second[key].as<double>();
+    return total;
+  };
+  for (const auto& [tx, rx] : {std::pair<std::string, std::string>{"master", "slave"}, {"slave", "master"}}) {
+    const YAML::Node inj = sum[tx]["injected_send_faults"];
+    const double nan_sent = inj["nonfinite"].as<double>(), dup_sent = inj["duplicated"].as<double>(),
+                 reo_sent = inj["reordered"].as<double>();
+    const double nan_rx = from_peer(tx, "rejected_nonfinite"), dup_rx = from_peer(tx, "duplicates"),
+                 ovt_rx = from_peer(tx, "overtaken");
+    // The 20 % loss is injected on the master↔slave links only.
+    const double lost = from_peer(tx, "lost_injected", rx), recv = from_peer(tx, "received", rx),
+                 rej = from_peer(tx, "rejected_nonfinite", rx);
+    std::printf("from %s: NaN rejected %g (sent %g), duplicates %g (sent %g), overtaken %g (reordered %g); at %s: "
+                "received %g, lost by injection %g (%.1f %%)\n",
+                tx.c_str(), nan_rx, nan_sent, dup_rx, dup_sent, ovt_rx, reo_sent, rx.c_str(), recv, lost,
+                100 * lost / (recv - rej));
+    EXPECT_LE(nan_rx, nan_sent);
+    EXPECT_GE(nan_rx, 0.95 * nan_sent) << "every NaN sample is rejected";
+    EXPECT_LE(dup_rx, dup_sent);
+    if (tx == "master") {  // master → slave: no jitter, so a duplicate follows its original
+      EXPECT_GT(dup_rx, 0.3 * dup_sent) << "duplicates (both copies past the 20 % loss) are discarded and counted";
+      EXPECT_GT(ovt_rx, 0.3 * reo_sent) << "out-of-order samples are discarded and counted";
+    } else {  // slave → master: the ±3 ms jitter reorders too; a late copy is often behind a newer sample
+      EXPECT_GT(dup_rx, 0) << "duplicates are discarded and counted";
+      EXPECT_GT(ovt_rx, reo_sent) << "jitter and reordering: overtaken samples are discarded and counted";
+    }
+    EXPECT_NEAR(lost / (recv - rej), 0.2, 0.02) << "the injected loss rate";
+  }
+  // No NaN and nothing above the limit ever reached a device.
+  for (const char* n : {"master", "slave"}) {
+    const auto rec = runtime::read_recording(dir / (std::string("run/") + n + ".csv"));
+    const auto& cmd = col(rec, "command_1");
+    double peak = 0;
+    for (double c : cmd) {
+      ASSERT_TRUE(std::isfinite(c)) << n;
+      peak = std::max(peak, std::abs(c));
+    }
+    if (std::string(n) == "master") EXPECT_LE(peak, 5.0);
+  }
+  // Stable where the design says so: the steady state of the loop, and the same as csc-sim's.
+  const auto sim = test::run(test::cat({exe("csc-sim"), trial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  const double xm = runtime::read_recording(dir / "run/master.csv").final_mean("x_m1", 1.0);
+  const double xs = runtime::read_recording(dir / "run/slave.csv").final_mean("x_s1", 1.0);
+  const double xs_sim = runtime::read_recording(dir / "sim/slave.csv").final_mean("x_s1", 1.0);
+  std::printf("end: x_m1 %.5f rad, x_s1 %.5f rad; csc-sim x_s1 %.5f rad\n", xm, xs, xs_sim);
+  ASSERT_GT(std::abs(xm), 1e-3);
+  EXPECT_NEAR(xs, 1.0 * xm, 0.03 * std::abs(xm));
+  EXPECT_NEAR(xs, xs_sim, 0.05 * std::abs(xs_sim));
 }

@@ -5,6 +5,7 @@ foreach(src ${_unit_tests})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE csc_test_deps)
+  csc_test_pch(${name})
   if(name MATCHES "^test_(dds|rt)_")
     # One label each: gtest_discover_tests mangles list-valued properties.
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS serial RUN_SERIAL TRUE TIMEOUT 120)

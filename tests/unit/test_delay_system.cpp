@@ -239,3 +239,25 @@ TEST(VerdictTest, Thresholds) {
   EXPECT_EQ(verdict(-1e-9, 1e-6), Verdict::Marginal);
   EXPECT_STREQ(to_string(Verdict::Marginal), "marginal");
 }
+
+// The margin search is bounded: with a work limit too small for the whole scan it stops, says
+// so (complete = false), spends no more than the limit, and what it reports is a true lower
+// bound — every factor up to it is stable (closed form of the scalar loop x' = a x + b x(t−τ):
+// τ* = acos(−a/b)/√(b² − a²)). Positive control: the same system with the default limit
+// completes and finds τ*. (A loop that is stable for every delay needs ever larger collocation
+// generators as the scaled delay grows — e.g. csc-design on ch6_delay with k_f = 0, which
+// took over 5 minutes before the bound and now stops in about 20 s.)
+TEST(DelayMarginTest, TheSearchIsBoundedAndReportsALowerBound) {
+  const double a = -1.0, b = -2.0, tau = 0.05;
+  const double tau_star = std::acos(-a / b) / std::sqrt(b * b - a * a);
+  const DelayMargin full = delay_margin(scalar(a, b, tau));
+  ASSERT_TRUE(full.complete);
+  EXPECT_NEAR(full.factor, tau_star / tau, 1e-5 * tau_star / tau);
+  const double limit = full.work_dim3 / 4;
+  const DelayMargin cut = delay_margin(scalar(a, b, tau), kDefaultMaxDelayFactor, limit);
+  EXPECT_FALSE(cut.complete);
+  EXPECT_FALSE(cut.unbounded);
+  EXPECT_LE(cut.work_dim3, limit);
+  EXPECT_GE(cut.factor, 1.0) << "stable at the present delay, so at least 1 was verified";
+  EXPECT_LE(cut.factor, tau_star / tau);
+}

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "config/value.hpp"
@@ -33,6 +34,7 @@ class FakeDevice final : public device::Device {
     out = {};
     out.t_ns = now;
     out.position[0] = x;
+    out.velocity[0] = v;
   }
   void write(std::int64_t, const double* c) noexcept override {
     last = c[0];
@@ -42,7 +44,7 @@ class FakeDevice final : public device::Device {
     last = 0;
     ++zeroed;
   }
-  double x = 0.1, last = std::nan("");
+  double x = 0.1, v = 0.0, last = std::nan("");
   int writes = 0, zeroed = 0;
 
  private:
@@ -258,9 +260,12 @@ struct OnePeerNode {
   ScriptedLaw law;
   runtime::NodeSpec sp;
   std::unique_ptr<runtime::NodeRuntime> rt;
-  explicit OnePeerNode(const runtime::SafetySettings& safety, double delay_s = 0.0) : sp(spec(1)) {
+  explicit OnePeerNode(const runtime::SafetySettings& safety, double delay_s = 0.0,
+                       const std::function<void(runtime::NodeSpec&)>& edit = {})
+      : sp(spec(1)) {
     sp.safety = safety;
     sp.inputs[0].delay.T_s = delay_s;
+    if (edit) edit(sp);
     rt = std::make_unique<runtime::NodeRuntime>(sp, dev, law, *tr);
   }
 };
@@ -535,4 +540,163 @@ TEST(PeriodicSchedule, WatchdogStopsAfterNConsecutiveOverrunsOnly) {
   stop.wait();
   EXPECT_FALSE(stop.finish(stop.deadline_ns() + 3 * kPeriod));
   EXPECT_FALSE(stop.watchdog_tripped());
+}
+
+// Send faults (NodeSpec::send_faults) against the receiver's input checks, on the in-process
+// transport: every fault the sender injects is seen, discarded and counted by the receiver as
+// the matching kind — NaN samples as rejected_nonfinite, repeats as duplicates, held-back
+// samples (behind an accepted one) as overtaken — and the rates follow the configured probabilities (5 σ binomial
+// bounds). The receiver's law only ever sees finite values in sequence order.
+TEST(NodeRuntime, SendFaultsAreDiscardedAndCountedByTheReceiver) {
+  transport::InProcessNetwork net;
+  auto tr_m = net.transport_for("master"), tr_s = net.transport_for("slave");
+  runtime::NodeSpec sm = spec(3);
+  sm.inputs[0].watchdog = false;  // nobody sends to the master here
+  constexpr double kP = 0.05;
+  constexpr int kTicks = 4000, kFaultTicks = 3000;  // faults in the first 3 s, then clean
+  sm.send_faults = {0.0, kFaultTicks * 1e-3, kP, kP, kP, 11};
+  runtime::NodeSpec ss = spec(3);
+  ss.name = ss.role = "slave";
+  ss.inputs[0].topic = "t_out";
+  ss.inputs[0].peer = "master";
+  ss.outputs[0].topic = "t_back";
+  FakeDevice dm, ds;
+  ScriptedLaw lm, ls;
+  runtime::NodeRuntime rm(sm, dm, lm, *tr_m), rs(ss, ds, ls, *tr_s);
+  rm.start(0);
+  rs.start(0);
+  int nonfinite_seen = 0;
+  for (int k = 0; k < kTicks; ++k) {
+    const std::int64_t t = k * ms;
+    rm.tick(t, 0, 0);
+    net.deliver(t);
+    rs.tick(t, 0, 0);
+    if (!std::isfinite(ls.seen)) ++nonfinite_seen;
+  }
+  const runtime::SendFaultCounters f = rm.send_fault_counters();
+  const auto c = rs.input_counters(0);
+  std::printf("injected: %llu NaN, %llu reordered, %llu duplicated of %d; receiver: %llu rejected, %llu overtaken, "
+              "%llu duplicates, %llu visible\n",
+              static_cast<unsigned long long>(f.nonfinite), static_cast<unsigned long long>(f.reordered),
+              static_cast<unsigned long long>(f.duplicated), kFaultTicks,
+              static_cast<unsigned long long>(c.rejected_nonfinite), static_cast<unsigned long long>(c.delay.overtaken),
+              static_cast<unsigned long long>(c.delay.duplicates), static_cast<unsigned long long>(c.delay.visible));
+  const double mean = kP * kFaultTicks, sd = std::sqrt(kFaultTicks * kP * (1 - kP));
+  for (std::uint64_t n : {f.nonfinite, f.reordered, f.duplicated}) {
+    EXPECT_GT(static_cast<double>(n), mean - 5 * sd);
+    EXPECT_LT(static_cast<double>(n), mean + 5 * sd);
+  }
+  EXPECT_EQ(c.rejected_nonfinite, f.nonfinite);
+  EXPECT_EQ(c.delay.duplicates, f.duplicated);
+  // A held-back sample is overtaken unless the sample sent before it was a NaN one (rejected):
+  // then nothing newer was accepted and it is simply late (≈ p of the reorders).
+  EXPECT_LE(c.delay.overtaken, f.reordered);
+  EXPECT_GE(static_cast<double>(c.delay.overtaken), 0.85 * static_cast<double>(f.reordered));
+  EXPECT_EQ(c.received, static_cast<std::uint64_t>(kTicks) + f.duplicated);
+  EXPECT_EQ(c.delay.visible, kTicks - f.nonfinite - c.delay.overtaken) << "every other sample became current once";
+  EXPECT_EQ(nonfinite_seen, 0);
+  EXPECT_EQ(rs.fault(), runtime::Fault::None);
+  // Positive control: without faults nothing is discarded.
+  EXPECT_EQ(rs.input_counters(0).rejected_shape, 0u);
+}
+
+// Motion limits (NodeSpec::motion_limits): a device moved beyond its position range or faster
+// than its velocity limit — as a hand can move a haptic device — is detected in the period
+// whose device state shows it, and the command ramps from its last value to zero over
+// ramp_down and stays there (latched, no re-engagement). Positive control: inside the limits
+// (up to the limit itself) the node stays engaged.
+TEST(NodeRuntime, MotionLimitsAreDetectedWithinOnePeriodAndRampTheCommandDown) {
+  for (const bool velocity : {false, true}) {
+    OnePeerNode n(restart_safety(), 0.0, [](runtime::NodeSpec& sp) {
+      sp.motion_limits.velocity = 2.0;
+      sp.motion_limits.position_min = -0.5;
+      sp.motion_limits.position_max = 0.5;
+    });
+    n.rt->start(0);
+    n.law.command = 2.0;
+    std::int64_t fault_at = -1, zero_at = -1;
+    double max_step = 0, prev = 0;
+    const std::int64_t exceed_at = 300 * ms;
+    for (std::int64_t t = 0; t < 800 * ms; t += ms) {
+      n.pub->publish(sample(static_cast<std::uint64_t>(t / ms), 1.0, 1));
+      n.net.deliver(t);
+      // Up to the limit itself before exceed_at, beyond it from then on.
+      if (velocity) n.dev.v = t < exceed_at ? -2.0 : -2.01;
+      else n.dev.x = t < exceed_at ? 0.5 : 0.5001;
+      n.rt->tick(t, 0, 0);
+      if (fault_at < 0 && n.rt->fault() == runtime::Fault::MotionLimit) fault_at = t;
+      if (fault_at >= 0 && zero_at < 0 && n.dev.last == 0.0) zero_at = t;
+      if (t > 0) max_step = std::max(max_step, std::abs(n.dev.last - prev));
+      prev = n.dev.last;
+    }
+    EXPECT_EQ(fault_at, exceed_at) << (velocity ? "velocity" : "position") << ": detected in the first period beyond";
+    EXPECT_EQ(n.rt->fault_joint(), 0);
+    EXPECT_EQ(n.rt->fault_was_velocity(), velocity);
+    EXPECT_NEAR(zero_at - fault_at, restart_safety().ramp_down_ns, 2 * ms) << "ramped over ramp_down";
+    EXPECT_LE(max_step, 2.0 * static_cast<double>(ms) / static_cast<double>(restart_safety().ramp_down_ns) + 1e-12)
+        << "no command step: a linear ramp from the last command (2) to 0";
+    EXPECT_EQ(n.dev.last, 0.0);
+    EXPECT_EQ(n.rt->fault(), runtime::Fault::MotionLimit) << "latched";
+  }
+}
+
+// The delay guard on the node period: samples stamped 30 ms older than the design delay (a
+// slower network) for longer than the hold put the node in its safe state; the same shift
+// inside the band, or outside it for less than the hold, does not.
+TEST(NodeRuntime, DelayGuardTripsOnlyOutsideTheBandForLongerThanTheHold) {
+  auto run = [](std::int64_t extra_ns, std::int64_t for_ns) {
+    runtime::SafetySettings sf = restart_safety();
+    sf.delay_band_ns = 10 * ms;
+    sf.delay_hold_ns = 50 * ms;
+    OnePeerNode n(sf, 0.02, [](runtime::NodeSpec& sp) { sp.inputs[0].design_delay_ns = 20 * ms; });
+    n.rt->start(0);
+    std::int64_t fault_at = -1;
+    for (std::int64_t t = 0; t < 600 * ms; t += ms) {
+      auto s = sample(static_cast<std::uint64_t>(t / ms), 1.0, 1);
+      const bool shifted = t >= 200 * ms && t < 200 * ms + for_ns;
+      s.h.stamp_ns = t - (shifted ? extra_ns : 0);  // the sample left the sender earlier
+      n.pub->publish(s);
+      n.net.deliver(t);
+      n.rt->tick(t, 0, 0);
+      if (fault_at < 0 && n.rt->fault() == runtime::Fault::DelayOutOfBand) fault_at = t;
+    }
+    return std::make_pair(fault_at, n.rt->fault_value());
+  };
+  const auto [at, seen] = run(30 * ms, 300 * ms);
+  // Shifted samples become visible 20 ms after arriving (from 220 ms), then the hold runs.
+  EXPECT_NEAR(static_cast<double>(at), static_cast<double>(220 * ms + 50 * ms), static_cast<double>(2 * ms));
+  EXPECT_NEAR(seen, 0.050, 0.0015) << "the delay seen: 20 ms injected + 30 ms older stamps";
+  EXPECT_EQ(run(8 * ms, 300 * ms).first, -1) << "inside the band";
+  EXPECT_EQ(run(30 * ms, 40 * ms).first, -1) << "outside the band for less than the hold";
+}
+
+// Percentiles of long durations: the age of a sample with 0.5 s injected delay is far beyond
+// the default 1 µs × 50 000 bins; in the overflow bin every percentile would read the maximum
+// (the summaries once printed "age p50 652 ms" for a 0.5 s link with one 0.65 s spike). The
+// node sizes its age histograms from the link's longest delay; checked on the node and on the
+// histogram against exact order statistics.
+TEST(DurationHistogram, WideBinsResolvePercentilesOfLongDelays) {
+  runtime::DurationHistogram h(30'000);  // 30 µs bins: up to 1.5 s
+  for (int i = 0; i < 1000; ++i) h.add(500'000'000 + i * 1000);  // 500.000 … 500.999 ms
+  h.add(650'000'000);
+  EXPECT_NEAR(static_cast<double>(h.quantile_ns(0.5)), 500.5e6, 30e3 + 1);
+  EXPECT_NEAR(static_cast<double>(h.quantile_ns(0.99)), 500.99e6, 30e3 + 1);
+  EXPECT_EQ(h.max_ns(), 650'000'000);
+  runtime::DurationHistogram narrow;  // positive control: the default bins cannot
+  for (int i = 0; i < 1000; ++i) narrow.add(500'000'000 + i * 1000);
+  narrow.add(650'000'000);
+  EXPECT_EQ(narrow.quantile_ns(0.5), 650'000'000);
+
+  OnePeerNode n(restart_safety(), 0.5);
+  n.rt->start(0);
+  for (std::int64_t t = 0; t < 1500 * ms; t += ms) {
+    auto s = sample(static_cast<std::uint64_t>(t / ms), 1.0, 1);
+    s.h.stamp_ns = t;
+    n.pub->publish(s);
+    n.net.deliver(t);
+    n.rt->tick(t, 0, 0);
+  }
+  const auto& age = n.rt->visible_age(0);
+  ASSERT_GT(age.count(), 900u);
+  EXPECT_NEAR(static_cast<double>(age.quantile_ns(0.5)), 500e6, static_cast<double>(age.bin_ns()) + 1);
 }

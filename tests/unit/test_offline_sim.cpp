@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
+#include "config/number_text.hpp"
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
@@ -107,4 +109,107 @@ TEST(OfflineSim, ReflectedForceOpposesTheOperatorAndHasThePredictedRatio) {
   EXPECT_LT(render, 0);  // the device pushes back against the operator
   const double b_m = 0.2656, r_m = 50, p = 1.7, T = 0.5;
   EXPECT_NEAR(-render / F_m, b_m * r_m / (p * (1 + T * b_m * r_m)), 2e-4);
+}
+
+// The delay guard (safety.delay_guard) on the offline simulator, Ch 6 with T = 0.5 s: the
+// master→slave delay steps to 0.7 s for samples arriving from t = 3 s, so the slave sees them
+// from t = 3.7 s with 0.7 s, 0.2 s outside the design delay. With a band of ±0.05 s and a hold
+// of 0.1 s the slave enters its safe state at 3.8 s (± a period) and its command ramps to
+// zero over safety.ramp_down_s (0.2 s); the master, whose input keeps 0.5 s, stays engaged.
+// Positive controls: the same step inside the band (0.52 s), and no guard, both run clean.
+TEST(OfflineSim, DelayGuardStopsTheNodeWhoseDelayLeftTheDesignBand) {
+  auto run = [](const std::string& step_to, bool guard, const test::TempDir& dir) {
+    std::vector<std::string> o = {"trial.duration_s=5",
+                                  "links.master_to_slave.delay.type=piecewise",
+                                  "links.master_to_slave.delay.interpolation=step",
+                                  "links.master_to_slave.delay.points=[[0, 0.5], [3, " + step_to + "]]"};
+    if (guard) {
+      o.push_back("safety.delay_guard.band_s=0.05");
+      o.push_back("safety.delay_guard.hold_s=0.1");
+    }
+    auto trial = runtime::load_trial(test::source_path("config/ch6_delay.yaml"), o);
+    return runtime::simulate(*trial, {dir.path(), -1, 0});
+  };
+  test::TempDir out("guard_out"), in("guard_in"), off("guard_off");
+  const auto r = run("0.7", true, out);
+  ASSERT_EQ(r.faults.size(), 1u);
+  EXPECT_NE(r.faults[0].find("slave"), std::string::npos) << r.faults[0];
+  EXPECT_NE(r.faults[0].find("delay out of band"), std::string::npos) << r.faults[0];
+  const auto slave = runtime::read_recording(out / "slave.csv");
+  const auto& t = slave.data[static_cast<std::size_t>(slave.column("t_s"))];
+  const auto& g = slave.data[static_cast<std::size_t>(slave.column("safety_gain"))];
+  double first_below = -1, zero_at = -1;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (first_below < 0 && g[i] < 1.0) first_below = t[i];
+    if (zero_at < 0 && g[i] == 0.0) zero_at = t[i];
+  }
+  std::printf("delay guard: slave's safety gain leaves 1 at t = %.3f s, reaches 0 at t = %.3f s\n", first_below, zero_at);
+  EXPECT_NEAR(first_below, 3.8, 0.003);
+  EXPECT_NEAR(zero_at, 3.8 + 0.2, 0.003);
+  EXPECT_EQ(slave.at("command_1", 4.5), 0.0) << "latched: the guard does not re-engage by itself";
+  const auto master = runtime::read_recording(out / "master.csv");
+  EXPECT_EQ(master.at("safety_gain", 4.9), 1.0);
+
+  EXPECT_TRUE(run("0.52", true, in).faults.empty()) << "a step inside the band is no fault";
+  EXPECT_TRUE(run("0.7", false, off).faults.empty()) << "without the guard the node runs on";
+}
+
+// Property: whatever the fault schedule, no node ever commands its device beyond the device
+// limit, and never a non-finite value. 24 random schedules (fixed seed) on the offline
+// simulator, Ch 6 with T = 0.5 s and tight input limits on master and slave (0.3 N·m, below
+// what the unlimited loop commands): random loss and jitter per link, a random delay spike,
+// random NaN / reordered / duplicated samples from master and slave, random operator force.
+// Positive control: the limit is reached (clamping happens) in most schedules.
+TEST(OfflineSim, CommandsNeverExceedTheDeviceLimitUnderRandomFaultSchedules) {
+  constexpr double kLimit = 0.3;  // N·m
+  std::mt19937_64 rng(20261214);
+  auto u = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  auto num = [](double v) { return config::g17(v); };
+  int at_limit = 0, runs = 0;
+  for (int k = 0; k < 24; ++k) {
+    const double spike_t = u(0.5, 2.5), spike_T = u(0.5, 1.5);
+    std::vector<std::string> o = {
+        "trial.duration_s=3",
+        "nodes.master.device.input_limit=" + num(kLimit),
+        "nodes.slave.device.input_limit=" + num(kLimit),
+        "nodes.operator.device.force_N=" + num(u(-3, 3)),
+        "links.master_to_slave.delay.type=piecewise",
+        "links.master_to_slave.delay.interpolation=step",
+        "links.master_to_slave.delay.points=[[0, 0.5], [" + num(spike_t) + ", " + num(spike_T) + "], [" +
+            num(spike_t + u(0.01, 0.3)) + ", 0.5]]",
+        "links.master_to_slave.delay.loss.probability=" + num(u(0, 0.5)),
+        "links.master_to_slave.delay.seed=" + std::to_string(k + 1),
+        "links.slave_to_master.delay.T_s=0.5",
+        "links.slave_to_master.delay.jitter.type=uniform",
+        "links.slave_to_master.delay.jitter.half_width_s=" + num(u(0, 0.02)),
+        "links.slave_to_master.delay.loss.probability=" + num(u(0, 0.5)),
+        "links.slave_to_master.delay.seed=" + std::to_string(k + 100),
+        "safety.allow_unstable_design=true",  // spikes may leave the stable range: still bounded
+    };
+    for (const char* n : {"master", "slave"}) {
+      const std::string p = std::string("nodes.") + n + ".inject_faults.";
+      o.push_back(p + "from_s=" + num(u(0, 1)));
+      o.push_back(p + "for_s=" + num(u(0.5, 2)));
+      o.push_back(p + "nonfinite=" + num(u(0, 0.1)));
+      o.push_back(p + "reorder=" + num(u(0, 0.1)));
+      o.push_back(p + "duplicate=" + num(u(0, 0.1)));
+      o.push_back(p + "seed=" + std::to_string(k + 7));
+    }
+    test::TempDir dir("limits");
+    auto trial = runtime::load_trial(test::source_path("config/ch6_delay.yaml"), o);
+    runtime::simulate(*trial, {dir.path(), -1, 0});
+    double peak = 0;
+    for (const char* n : {"master", "slave"}) {
+      const auto rec = runtime::read_recording(dir / (std::string(n) + ".csv"));
+      for (double c : rec.data[static_cast<std::size_t>(rec.column("command_1"))]) {
+        ASSERT_TRUE(std::isfinite(c)) << "schedule " << k << ", " << n;
+        ASSERT_LE(std::abs(c), kLimit) << "schedule " << k << ", " << n;
+        peak = std::max(peak, std::abs(c));
+      }
+    }
+    ++runs;
+    if (peak == kLimit) ++at_limit;
+  }
+  std::printf("%d of %d random fault schedules drove a device to its limit (%.1f N·m), none beyond\n", at_limit, runs, kLimit);
+  EXPECT_GE(at_limit, runs / 2) << "positive control: the limit must be reached for the property to mean anything";
 }

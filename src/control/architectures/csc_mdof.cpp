@@ -107,6 +107,7 @@ void analyse_joint_loops(const design::DelaySystem& sys, bool with_margin, Desig
   r.delay_margin_computed = with_margin;
   r.delay_margin_unbounded = true;
   r.delay_margin_factor = INFINITY;
+  r.delay_margin_complete = true;
   for (const auto& p : parts) {
     r.taylor_poles.insert(r.taylor_poles.end(), p.taylor_poles.begin(), p.taylor_poles.end());
     r.delayed_roots.insert(r.delayed_roots.end(), p.delayed_roots.begin(), p.delayed_roots.end());
@@ -115,6 +116,7 @@ void analyse_joint_loops(const design::DelaySystem& sys, bool with_margin, Desig
     if (with_margin) {
       r.delay_margin_unbounded = r.delay_margin_unbounded && p.delay_margin_unbounded;
       r.delay_margin_factor = std::min(r.delay_margin_factor, p.delay_margin_factor);
+      r.delay_margin_complete = r.delay_margin_complete && p.delay_margin_complete;
     }
   }
   if (!with_margin) {
@@ -130,6 +132,9 @@ void analyse_joint_loops(const design::DelaySystem& sys, bool with_margin, Desig
   r.delayed_verdict = design::to_string(dv);
   r.truly_unstable = tv == design::Verdict::Stable && dv != design::Verdict::Stable;
   if (r.truly_unstable) r.warnings.push_back("Taylor model stable, true delayed loop NOT stable at the analysed delays");
+  if (!r.delay_margin_complete)
+    r.warnings.push_back("delay margin search stopped at its work limit for a joint: only factors up to x" +
+                         std::to_string(r.delay_margin_factor) + " were verified");
 }
 
 }  // namespace
