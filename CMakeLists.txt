@@ -13,6 +13,21 @@ endif()
 
 option(CSC_BUILD_TESTS "Build the unit and integration tests" ON)
 option(CSC_BUILD_BENCH "Build the benchmarks" ON)
+# libFuzzer targets (fuzz/): a separate clang build (bench/fuzz configures build-fuzz/). Every
+# library is then compiled with ASan + UBSan and libFuzzer's coverage instrumentation, so this
+# is never part of the normal g++ build.
+option(CSC_FUZZ "Build the libFuzzer targets in fuzz/ (clang only; see bench/fuzz)" OFF)
+if(CSC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CSC_FUZZ=ON needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++ "
+      "-DCMAKE_C_COMPILER=clang (got ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER}); bench/fuzz does this. "
+      "Install clang with: apt-get install clang libclang-rt-dev")
+  endif()
+  # UBSan reports abort (a finding), they do not just print.
+  set(CSC_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_compile_options(${CSC_SANITIZE} -fsanitize=fuzzer-no-link)
+  add_link_options(${CSC_SANITIZE})
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -34,6 +49,9 @@ if(CSC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(CSC_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 if(CSC_BUILD_BENCH)
   find_package(benchmark REQUIRED)

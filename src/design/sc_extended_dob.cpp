@@ -615,7 +615,10 @@ ScExtendedDobDesign design_sc_extended_dob(const ScExtendedDobParams& params, co
   int paths = 0, div = 0, fin_m = 0, fin_s = 0;
   int lost = 0;
   for (std::size_t si = 0; si < splits.size(); ++si) {
-    const auto& [pm, pe] = splits[si];
+    // Named references, not a structured binding: a lambda below captures them, which clang
+    // before 16 refuses for structured bindings (the clang fuzz build, bench/fuzz).
+    const VectorXd& pm = splits[si].first;
+    const VectorXd& pe = splits[si].second;
     const PolePlacementResult rm =
         decentralized_pole_placement(Nm, M0m, b.bm, n, pm, ex_m, opt.search_starts, opt.seed + 2 * si);
     const PolePlacementResult rs = decentralized_pole_placement(MatrixXd::Identity(n * l, n * l), M0s, b.bs, n, pe,

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "runtime/sample_acceptance.hpp"
+
 namespace csc::runtime {
 
 const char* to_string(Fault f) noexcept {
@@ -16,14 +18,6 @@ const char* to_string(Fault f) noexcept {
   }
   return "?";
 }
-
-namespace {
-bool finite_values(const transport::Sample& s) noexcept {
-  for (int i = 0; i < s.n + s.n_extra; ++i)
-    if (!std::isfinite(s.v[i])) return false;
-  return true;
-}
-}  // namespace
 
 NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw& law, transport::Transport& transport)
     : spec_(std::move(spec)), device_(device), law_(law) {
@@ -131,28 +125,27 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
   transport::Sample s;
   while (in.sub->pop(s)) {
     ++in.counters.received;
-    if (s.h.fingerprint != spec_.fingerprint) {
-      ++in.counters.rejected_fingerprint;
-      continue;
+    // The same checks the received-sample fuzz target runs (runtime/sample_acceptance.hpp).
+    switch (accept_sample(s, spec_.fingerprint, in.spec.width)) {
+      case SampleVerdict::Accepted: break;
+      case SampleVerdict::WrongFingerprint: ++in.counters.rejected_fingerprint; continue;
+      case SampleVerdict::WrongShape: ++in.counters.rejected_shape; continue;
+      case SampleVerdict::NonFinite: ++in.counters.rejected_nonfinite; continue;
     }
-    if (s.n != in.spec.width || s.n + s.n_extra > static_cast<int>(transport::kMaxValues)) {
-      ++in.counters.rejected_shape;
-      continue;
-    }
-    if (!finite_values(s)) {
-      ++in.counters.rejected_nonfinite;
-      continue;
-    }
+    // Stamps are the sender's (any 64-bit value a peer, or a corrupt packet, puts on the wire):
+    // differences with them wrap instead of overflowing (found by fuzz/fuzz_sample_*.cpp;
+    // a wrapped value is a meaningless latency in the statistics, never undefined behaviour).
     if (s.h.echo_stamp_ns != 0) {
-      in.last_rtt_ns = s.arrival_ns - s.h.echo_stamp_ns - s.h.echo_hold_ns;
+      in.last_rtt_ns = wrapping_sub_ns(wrapping_sub_ns(s.arrival_ns, s.h.echo_stamp_ns), s.h.echo_hold_ns);
       in.rtt.add(in.last_rtt_ns);
       if (in.last_rtt_ns >= 0 && in.last_rtt_ns < in.best_rtt_ns) {
         // This sample is the return leg of the round trip: its one-way time is taken as rtt/2.
         in.best_rtt_ns = in.last_rtt_ns;
-        in.offset = {true, (s.arrival_ns - s.h.stamp_ns) - in.last_rtt_ns / 2, in.last_rtt_ns / 2};
+        in.offset = {true, wrapping_sub_ns(wrapping_sub_ns(s.arrival_ns, s.h.stamp_ns), in.last_rtt_ns / 2),
+                     in.last_rtt_ns / 2};
       }
     }
-    in.last_latency_ns = s.arrival_ns - s.h.stamp_ns - in.stamp_correction_ns();
+    in.last_latency_ns = wrapping_sub_ns(wrapping_sub_ns(s.arrival_ns, s.h.stamp_ns), in.stamp_correction_ns());
     in.latency.add(in.last_latency_ns);
     // A gap longer than half the peer timeout (or the first sample) restarts the steadiness clock.
     const transport::Sample* prev = in.line->last_arrived();
@@ -161,7 +154,7 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
   }
   if (in.line->update(now_ns)) {
     const transport::Sample* c = in.line->current();
-    in.last_delay_ns = now_ns - c->h.stamp_ns - in.stamp_correction_ns();
+    in.last_delay_ns = wrapping_sub_ns(wrapping_sub_ns(now_ns, c->h.stamp_ns), in.stamp_correction_ns());
     in.age.add(in.last_delay_ns);
   }
 }

@@ -103,7 +103,10 @@ struct ClockOffset {
   std::int64_t uncertainty_ns = 0;  ///< ±half the smallest round trip (the path asymmetry is unknown)
   /// True when the offset cannot be told from zero (same clock, e.g. one host): latencies are
   /// then taken as measured; otherwise they are corrected by the offset.
-  bool shared_clock() const noexcept { return !valid || std::abs(offset_ns) <= uncertainty_ns + 1000; }
+  /// (No std::abs: offset_ns comes from a peer's stamps and may be INT64_MIN.)
+  bool shared_clock() const noexcept {
+    return !valid || (offset_ns >= -uncertainty_ns - 1000 && offset_ns <= uncertainty_ns + 1000);
+  }
 };
 
 class NodeRuntime {

@@ -38,6 +38,7 @@
 #include "csc_msgsPubSubTypes.h"
 #include "transport/fastdds/fastdds_qos.hpp"
 #include "transport/fastdds/keyed_type.hpp"
+#include "transport/fastdds/wire_decode.hpp"
 #include "transport/spsc_ring.hpp"
 
 namespace csc::transport {
@@ -327,16 +328,6 @@ void to_wire(const Sample& s, csc::msg::Header& h) {
   h.echo_hold_ns(s.h.echo_hold_ns);
 }
 
-void from_wire(const csc::msg::Header& h, Sample& s) {
-  s.h.source = h.source();
-  s.h.fingerprint = h.fingerprint();
-  s.h.incarnation = h.incarnation();
-  s.h.seq = h.seq();
-  s.h.stamp_ns = h.stamp_ns();
-  s.h.echo_stamp_ns = h.echo_stamp_ns();
-  s.h.echo_hold_ns = h.echo_hold_ns();
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -559,33 +550,16 @@ struct SubscriberImpl final : public dds::DataReaderListener {
       received.fetch_add(1, std::memory_order_relaxed);
       note_instance(info.instance_handle);
       // The key (writer node) selects the instance; the loop never sees another writer's.
-      const char* writer_node = is_composite ? composite.node().c_str() : force.node().c_str();
-      if (!spec.instance.empty() && spec.instance != writer_node) {
+      // wire_decode.hpp: the same code the received-sample fuzz target runs.
+      Sample s;
+      const Decoded d = is_composite ? decode(composite, spec.instance, s) : decode(force, spec.instance, s);
+      if (d == Decoded::Foreign) {
         foreign.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
-      Sample s;
-      if (is_composite) {
-        const std::size_t ns = composite.s().size();
-        const std::size_t ne = composite.state().size();
-        if (ns > kMaxPrimary || ne > kMaxState || ns + ne > kMaxValues) {
-          rejected.fetch_add(1, std::memory_order_relaxed);
-          continue;
-        }
-        from_wire(composite.h(), s);
-        s.n = static_cast<std::uint16_t>(ns);
-        s.n_extra = static_cast<std::uint16_t>(ne);
-        std::copy_n(composite.s().data(), ns, s.v);
-        std::copy_n(composite.state().data(), ne, s.v + ns);
-      } else {
-        const std::size_t nf = force.f().size();
-        if (nf > kMaxPrimary) {
-          rejected.fetch_add(1, std::memory_order_relaxed);
-          continue;
-        }
-        from_wire(force.h(), s);
-        s.n = static_cast<std::uint16_t>(nf);
-        std::copy_n(force.f().data(), nf, s.v);
+      if (d == Decoded::Rejected) {
+        rejected.fetch_add(1, std::memory_order_relaxed);
+        continue;
       }
       s.arrival_ns = now;
       if (!ring.push(s)) dropped.fetch_add(1, std::memory_order_relaxed);

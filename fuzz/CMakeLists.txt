@@ -1,0 +1,34 @@
+# libFuzzer targets (CSC_FUZZ=ON, clang only; bench/fuzz builds and runs them). Every library
+# of the build is compiled with ASan + UBSan and -fsanitize=fuzzer-no-link (top-level
+# CMakeLists.txt); the targets link libFuzzer's main. Seed corpora: tests/fuzz/corpus/<target>/.
+function(csc_fuzz_target name)
+  add_executable(${name} ${name}.cpp)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(${name} PRIVATE ${CSC_WARNINGS})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(${name} PRIVATE ${ARGN})
+endfunction()
+
+# A node's receive path without the design libraries (the sample targets run NodeRuntime only:
+# the same sources csc_runtime compiles, so that they build and run without the whole tree).
+add_library(csc_fuzz_node STATIC ${PROJECT_SOURCE_DIR}/src/runtime/node_runtime.cpp
+  ${PROJECT_SOURCE_DIR}/src/runtime/recorder.cpp)
+target_include_directories(csc_fuzz_node PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(csc_fuzz_node PUBLIC csc_transport csc_config Threads::Threads)
+
+# The trial-file loader and --set overrides.
+csc_fuzz_target(fuzz_trial_loader csc_runtime)
+
+# A received stream sample, Fast DDS: generated type support, backend decode, NodeRuntime.
+csc_fuzz_target(fuzz_sample_fastdds csc_fuzz_node csc_msgs_fastdds fastrtps fastcdr)
+target_include_directories(fuzz_sample_fastdds SYSTEM PRIVATE
+  $<TARGET_PROPERTY:csc_msgs_fastdds,INTERFACE_INCLUDE_DIRECTORIES>)
+
+find_package(CycloneDDS REQUIRED)  # its imported targets are scoped to the directory that finds it
+# A received stream sample, Cyclone DDS: libddsc's normalize and read, backend decode,
+# NodeRuntime. csc_msgs_cyclonedds (INTERFACE) compiles idlc's csc_msgs.c into the target.
+csc_fuzz_target(fuzz_sample_cyclonedds csc_fuzz_node CycloneDDS::ddsc csc_msgs_cyclonedds)
+target_include_directories(fuzz_sample_cyclonedds SYSTEM PRIVATE
+  $<TARGET_PROPERTY:csc_msgs_cyclonedds,INTERFACE_INCLUDE_DIRECTORIES>)
+# idlc's custom command lives in src/transport/cyclonedds: the backend's build runs it first.
+add_dependencies(fuzz_sample_cyclonedds csc_transport_cyclonedds)

@@ -1,0 +1,44 @@
+# Malformed trial file for tests/unit/test_bad_config_corpus.cpp: the billion laughs: 9 levels of 10 aliases (10^9 values) in about 600 bytes.
+# Made from config/ch6_delay.yaml by that one change; the loader must refuse it as declared below.
+# expect: key=lol5[0] line=41 message="alias expansion exceeds 200000 values"
+# Thesis Ch 6, Sec 6.2: bilateral composite state convergence with a constant delay
+# T = 0.5 s (Theorem 6.2 / Appendix A). Virtual plants of Eq (6.44), stiffer environment
+# k_e = 50 N·m/rad, p = 1.7, q = 4, constant 1 N operator force. Gains: Eq (6.47).
+# Reproduces Figs 6.7/6.8. The design's spurious root k_m = k_s = 1/T is discarded.
+trial:
+  id: ch6_delay
+  architecture: csc_bilateral
+  duration_s: 20
+  rate_hz: 1000
+
+design:
+  master: {a1: 0, a2: -7.1429, b: 0.2656}
+  slave: {a1: 0, a2: -6.25, b: 0.2729}
+  environment: {k_e: 50, b_e: 0}
+  k_f: 1
+  lambda_m: 1
+  lambda_s: 1
+  T_s: 0.5          # design delay; the links inject the same delay both ways by default
+  p: 1.7
+  q: 4
+
+nodes:
+  operator:
+    device: {type: constant_force, force_N: 1.0}
+    force: {from: sensor}
+  master:
+    device: {type: linear_joint_sim, plant: nominal}
+  slave:
+    device:
+      type: linear_joint_sim
+      plant: nominal
+      environment: {type: spring_damper, k_e: 50, b_e: 0}
+lol0: &a0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]
+lol1: &a1 [*a0, *a0, *a0, *a0, *a0, *a0, *a0, *a0, *a0, *a0]
+lol2: &a2 [*a1, *a1, *a1, *a1, *a1, *a1, *a1, *a1, *a1, *a1]
+lol3: &a3 [*a2, *a2, *a2, *a2, *a2, *a2, *a2, *a2, *a2, *a2]
+lol4: &a4 [*a3, *a3, *a3, *a3, *a3, *a3, *a3, *a3, *a3, *a3]
+lol5: &a5 [*a4, *a4, *a4, *a4, *a4, *a4, *a4, *a4, *a4, *a4]
+lol6: &a6 [*a5, *a5, *a5, *a5, *a5, *a5, *a5, *a5, *a5, *a5]
+lol7: &a7 [*a6, *a6, *a6, *a6, *a6, *a6, *a6, *a6, *a6, *a6]
+lol8: &a8 [*a7, *a7, *a7, *a7, *a7, *a7, *a7, *a7, *a7, *a7]
