@@ -90,6 +90,9 @@ class Section {
   std::vector<Section> sections(const std::string& key, const KeySpec& spec = {}) const;
   /// The raw value of `key` (marks it used), or nullptr.
   const Value* raw(const std::string& key) const;
+  /// Records `key` in the schema (the config reference) when its value is read through raw(),
+  /// e.g. a list of pairs.
+  void document(const std::string& key, SchemaEntry e) const { record(key, std::move(e)); }
   /// Keys present in this map, in file order.
   std::vector<std::string> keys() const;
 

@@ -126,7 +126,7 @@ DesignReport CscBilateralArchitecture::analyse(const LinkDelays& delays, bool wi
 
 std::unique_ptr<NodeLaw> CscBilateralArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (role == "master") return std::make_unique<CscMasterNodeLaw>(make_master_law(params_, design_.gains));
   if (role == "slave") return std::make_unique<CscSlaveNodeLaw>(make_slave_law(params_, design_.gains));
   node.fail_here("csc_bilateral has no role '" + role + "'");

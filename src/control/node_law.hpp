@@ -8,11 +8,16 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "device/device.hpp"
 #include "transport/sample.hpp"
+
+namespace csc::config {
+class Section;
+}
 
 namespace csc::control {
 
@@ -38,6 +43,12 @@ struct LawStep {
   std::array<double, kMaxLawColumns> record{};       ///< out: the law's recorded signals
 };
 
+/// One named count a law reports in the node's summary (e.g. engagements).
+struct LawCounter {
+  std::string name;
+  std::uint64_t value = 0;
+};
+
 /// An architecture's law for one role.
 class NodeLaw {
  public:
@@ -47,6 +58,11 @@ class NodeLaw {
   virtual std::vector<std::string> record_columns() const = 0;
   /// Computes one period. Real-time: noexcept, no allocation, locks, logging or I/O.
   virtual void step(LawStep& io) noexcept = 0;
+  /// Refuses a device the law cannot work with (e.g. a deadman requested on a device without
+  /// a button) with a config::ConfigError on `node` (the node's section). Called at load.
+  virtual void check_device(const device::DeviceInfo& /*info*/, const config::Section& /*node*/) const {}
+  /// Events the law counted (for the node's summary); read after the loop stopped.
+  virtual std::vector<LawCounter> counters() const { return {}; }
 };
 
 }  // namespace csc::control

@@ -30,6 +30,7 @@ struct DeviceInfo {
   std::array<double, kMaxJoints> command_limit{};   ///< |command| ≤ limit per joint (same unit)
   bool has_force_sensor = false;    ///< `DeviceState::force` is meaningful
   bool has_button = false;          ///< `DeviceState::button` is meaningful (deadman)
+  bool has_clutch = false;          ///< `DeviceState::clutch` is meaningful (a second button)
   std::string position_unit = "rad";  ///< "rad" or "m"
   /// Command watchdog, as real amplifiers and Quanser HIL boards have: with no `write` for this
   /// long the device zeroes its output by itself (a node that died cannot command zero). 0: none.
@@ -43,6 +44,8 @@ struct DeviceState {
   std::array<double, kMaxJoints> velocity{};      ///< rad/s or m/s (as the device provides it)
   std::array<double, kMaxJoints> force{};         ///< force sensor: N or N·m (if present)
   bool button = false;                            ///< deadman / stylus button (if present)
+  /// Clutch button (if present): held, the hand repositions without moving the remote side.
+  bool clutch = false;
   bool ok = true;                                 ///< false: the device reports a fault
 };
 

@@ -19,7 +19,8 @@ config::NumberSpec num(const char* unit, double min, double max, bool min_exclus
   return config::NumberSpec{unit, min, max, min_exclusive, doc};
 }
 
-DeviceInfo make_info(const char* type, CommandUnit unit, double limit, bool force, bool button, std::string pos_unit) {
+DeviceInfo make_info(const char* type, CommandUnit unit, double limit, bool force, bool button, std::string pos_unit,
+                     bool clutch = false) {
   DeviceInfo i;
   i.type = type;
   i.dof = 1;
@@ -28,6 +29,7 @@ DeviceInfo make_info(const char* type, CommandUnit unit, double limit, bool forc
   i.command_limit[0] = limit;
   i.has_force_sensor = force;
   i.has_button = button;
+  i.has_clutch = clutch;
   i.position_unit = std::move(pos_unit);
   return i;
 }
@@ -227,11 +229,19 @@ std::unique_ptr<Device> make_qube_servo2_sim(const config::Section& cfg, const D
 // omni_sim
 
 OmniSim::OmniSim(const Params& p, model::Intent intent, std::int64_t step_ns)
-    : SimulatedDevice(make_info("omni_sim", CommandUnit::Force_N, p.hand.force_limit_N, false, true, "m"), step_ns),
+    : SimulatedDevice(make_info("omni_sim", CommandUnit::Force_N, p.hand.force_limit_N, false, true, "m", true), step_ns),
       p_(p),
       hand_(p.hand, std::move(intent)) {
   hand_.reset(p_.initial_m, 0.0, 0.0);
 }
+
+namespace {
+bool within(const std::vector<std::array<double, 2>>& intervals, double t_s) noexcept {
+  for (const auto& iv : intervals)
+    if (t_s >= iv[0] && t_s < iv[1]) return true;
+  return false;
+}
+}  // namespace
 
 void OmniSim::reset_physics() { hand_.reset(p_.initial_m, 0.0, 0.0); }
 
@@ -242,7 +252,9 @@ void OmniSim::advance(double, double h_s, const std::array<double, kMaxJoints>& 
 void OmniSim::measure(DeviceState& out) const noexcept {
   out.position[0] = hand_.position();
   out.velocity[0] = hand_.velocity();
-  out.button = p_.button_pressed;
+  const double t = elapsed_s();
+  out.button = p_.button_pressed && !within(p_.button_released, t);
+  out.clutch = within(p_.clutch_held, t);
   out.ok = std::isfinite(out.position[0]) && std::isfinite(out.velocity[0]);
 }
 
@@ -257,6 +269,8 @@ std::pair<double, double> read_interval(const config::Section& cfg, const char* 
 }
 
 std::vector<std::array<double, 2>> read_steps(const config::Section& s) {
+  s.document("steps", {"list of [t_s, x_m]", "s, m", "times >= 0, strictly increasing", "",
+                       "piecewise-constant intent: x = x_k from t_k on (x_0 before t_0)"});
   const config::Value* v = s.raw("steps");
   const std::string path = s.key_path("steps");
   if (v == nullptr || v->is_null()) s.fail("steps", "missing; expected a list of [t_s, x_m] pairs");
@@ -274,6 +288,30 @@ std::vector<std::array<double, 2>> read_steps(const config::Section& s) {
     if (!out.empty() && !(tx[0] > out.back()[0]))
       throw config::ConfigError(item.mark, ip, "times must increase strictly");
     out.push_back(tx);
+  }
+  return out;
+}
+
+// [[from_s, to_s], ...]: disjoint intervals in increasing order; absent: none.
+std::vector<std::array<double, 2>> read_time_intervals(const config::Section& s, const char* key, const char* doc) {
+  std::vector<std::array<double, 2>> out;
+  s.document(key, {"list of [from_s, to_s]", "s", "0 <= from_s < to_s, increasing, disjoint", "[]", doc});
+  if (!s.has(key)) return out;
+  const config::Value* v = s.raw(key);
+  const std::string path = s.key_path(key);
+  if (!v->is_sequence()) s.fail(key, "expected a list of [from_s, to_s] pairs");
+  for (std::size_t i = 0; i < v->items.size(); ++i) {
+    const config::Value& item = v->items[i];
+    const std::string ip = path + "[" + std::to_string(i) + "]";
+    std::array<double, 2> iv{};
+    bool good = item.is_sequence() && item.items.size() == 2;
+    for (std::size_t k = 0; good && k < 2; ++k)
+      good = item.items[k].is_scalar() && !item.items[k].quoted && config::parse_finite_number(item.items[k].scalar, iv[k]);
+    if (!good) throw config::ConfigError(item.mark, ip, "expected a pair [from_s, to_s] of finite numbers");
+    if (iv[0] < 0 || !(iv[1] > iv[0])) throw config::ConfigError(item.mark, ip, "expected 0 <= from_s < to_s");
+    if (!out.empty() && !(iv[0] >= out.back()[1]))
+      throw config::ConfigError(item.mark, ip, "intervals must not overlap and must be in increasing order");
+    out.push_back(iv);
   }
   return out;
 }
@@ -331,6 +369,9 @@ std::unique_ptr<Device> make_omni_sim(const config::Section& cfg, const DeviceCo
   p.initial_m = cfg.number_or("initial_m", intent.position(0.0),
                               num("m", xmin, xmax, false, "device position at start (default: the intent at t = 0)"));
   p.button_pressed = cfg.boolean_or("button_pressed", true, {"state of the stylus (deadman) button"});
+  p.button_released = read_time_intervals(cfg, "button_released",
+                                          "[[from_s, to_s], ...] in which the operator lets go of the deadman button");
+  p.clutch_held = read_time_intervals(cfg, "clutch_held", "[[from_s, to_s], ...] in which the operator holds the clutch button");
   const std::int64_t step = read_step_ns(cfg, ctx);
   return std::make_unique<OmniSim>(p, std::move(intent), step);
 }

@@ -16,6 +16,8 @@
 //   mass_kg (0.1)  hand_stiffness_N_m (300)  hand_damping_N_s_m (5)  force_limit_N (3.3)
 //   range: [lo, hi] ([0.1, 0.2])  workspace: [x_min, x_max] (range centre ± max(0.08, half range))
 //   initial_m (intent at t = 0)  button_pressed (true)
+//   button_released: [[from_s, to_s], ...]  the deadman button is let go in these intervals
+//   clutch_held: [[from_s, to_s], ...]      the clutch (second stylus button) is held in these
 //   intent: {type: hold, x_m} | {type: ramp, from_m, to_m, start_s (0), duration_s}
 //         | {type: steps, steps: [[t_s, x_m], ...]} | {type: sine, center_m (range centre),
 //            amplitude_m, frequency_Hz, phase_rad (0)}      (default: hold at the range centre)
@@ -28,6 +30,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "config/section.hpp"
 #include "device/registry.hpp"
@@ -87,6 +90,9 @@ class OmniSim final : public SimulatedDevice {
     model::OmniHandParams hand{};
     double initial_m = 0.15;
     bool button_pressed = true;
+    /// Intervals [from, to) of plant time (s since start) in which the deadman button is let
+    /// go / the clutch is held (scripted operator, for tests and rehearsals).
+    std::vector<std::array<double, 2>> button_released, clutch_held;
   };
   OmniSim(const Params& p, model::Intent intent, std::int64_t step_ns);
   const model::OmniHand& hand() const noexcept { return hand_; }

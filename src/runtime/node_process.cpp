@@ -138,9 +138,16 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
     else
       std::fprintf(f, "    clock_offset_ms: null  # no round trip measured\n");
   }
-  std::fprintf(f, "engagement: {joined_running_trial: %s, peer_losses: %llu, reengagements: %llu}\n",
+  std::fprintf(f, "engagement: {joined_running_trial: %s, peer_losses: %llu, reengagements: %llu, own_stalls: %llu}\n",
                rt.joined() ? "true" : "false", static_cast<unsigned long long>(rt.peer_losses()),
-               static_cast<unsigned long long>(rt.reengagements()));
+               static_cast<unsigned long long>(rt.reengagements()), static_cast<unsigned long long>(rt.own_stalls()));
+  if (const auto lc = node.law->counters(); !lc.empty()) {
+    // What the law counted, e.g. the operator's deadman engagements and clutch presses.
+    std::fprintf(f, "law_counters: {");
+    for (std::size_t k = 0; k < lc.size(); ++k)
+      std::fprintf(f, "%s%s: %llu", k ? ", " : "", lc[k].name.c_str(), static_cast<unsigned long long>(lc[k].value));
+    std::fprintf(f, "}\n");
+  }
   std::fprintf(f, "device_zeroed: %s\n", rt.device_zeroed() ? "true" : "false");
   std::fprintf(f, "publish_dropped: %llu\npublish_write_errors: %llu\nnonfinite_commands: %llu\n",
                static_cast<unsigned long long>(rt.publish_dropped()),

@@ -199,6 +199,14 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   ticks_.fetch_add(1, std::memory_order_relaxed);
   step_.t_s = static_cast<double>(now_ns - t0_ns_) * 1e-9;
 
+  // A tick this late means the node itself did not run (its process, or the whole machine,
+  // stalled): what arrived meanwhile may not even be delivered yet, so the node cannot tell a
+  // silent peer from its own stall. The peer watchdogs count afresh from now; a peer that
+  // really died during the stall is seen one timeout later.
+  if (period_error_ns > steady_gap_ns()) {
+    watch_from_ns_ = now_ns;
+    ++own_stalls_;
+  }
   for (std::size_t i = 0; i < inputs_.size(); ++i) {
     Input& in = inputs_[i];
     drain(in, now_ns);

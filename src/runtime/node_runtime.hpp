@@ -201,6 +201,9 @@ class NodeRuntime {
   std::uint64_t peer_losses() const noexcept { return peer_losses_.load(std::memory_order_relaxed); }
   /// Times the node left Fault::PeerLost because its peers came back (ramp-in started).
   std::uint64_t reengagements() const noexcept { return reengagements_.load(std::memory_order_relaxed); }
+  /// Ticks late by more than half the peer timeout (the node's own stall): each restarted the
+  /// peer watchdogs instead of declaring the peers lost.
+  std::uint64_t own_stalls() const noexcept { return own_stalls_; }
   /// True while the safety gain ramps in (after a re-engagement or a join).
   bool ramping_in() const noexcept { return engage_ == Engage::RampIn; }
   /// True when the run began with join() rather than start().
@@ -294,6 +297,7 @@ class NodeRuntime {
   std::array<double, device::kMaxJoints> hold_command_{};  ///< last applied command (clamped, scaled)
   double gain_ = 1.0;
   std::uint64_t nonfinite_commands_ = 0;
+  std::uint64_t own_stalls_ = 0;
   transport::DelayRandom fault_rng_{1};
   double fault_value_ = 0.0;
   int fault_joint_ = -1;

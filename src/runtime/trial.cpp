@@ -268,6 +268,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     ctx.nominal = t->arch->nominal_model(r.node());
     n.device = device::DeviceRegistry::global().create(ns.section("device", {"the node's device (registry type)"}), ctx);
     n.law = t->arch->make_law(r.node(), ns);
+    n.law->check_device(n.device->info(), ns);
     if (auto nn = ns.optional_section("network", {"this node's DDS settings (override the trial's network:)"}))
       n.network = read_network(*nn, t->network);
     else

@@ -175,6 +175,47 @@ TEST(NodeRuntime, LostPeerRampsTheLastCommandToZero) {
   EXPECT_EQ(rt.fault_input(), 0);
 }
 
+// A node that did not run for longer than the peer timeout (its own stall, e.g. the whole VM
+// frozen) cannot tell a silent peer from its stall: the watchdogs restart instead of tripping.
+// Positive control: the same silence with the loop on time is a peer loss; a peer that stays
+// silent after the stall is lost one timeout later.
+TEST(NodeRuntime, TheNodesOwnStallIsNoPeerLoss) {
+  for (const bool stalled : {true, false}) {
+    transport::InProcessNetwork net;
+    auto tr = net.transport_for("master");
+    auto peer = net.transport_for("slave");
+    auto pub = peer->make_publisher({"t_in", transport::StreamKind::Composite, "slave", 1, 64});
+    FakeDevice dev;
+    ScriptedLaw law;
+    runtime::NodeRuntime rt(spec(1), dev, law, *tr);  // peer timeout 50 ms
+    rt.start(0);
+    std::int64_t t = 0;
+    for (int k = 0; k < 100; ++k, t += ms) {
+      pub->publish(sample(static_cast<std::uint64_t>(k), 1.0, 1));
+      net.deliver(t);
+      rt.tick(t, 0, 0);
+    }
+    // 80 ms without a tick (stalled) or without an arrival (on time).
+    if (stalled) {
+      t += 80 * ms;
+      rt.tick(t, 80 * ms, 0);
+    } else {
+      for (int k = 0; k < 80; ++k, t += ms) rt.tick(t, 0, 0);
+    }
+    EXPECT_EQ(rt.fault() == runtime::Fault::PeerLost, !stalled) << (stalled ? "stalled" : "on time");
+    EXPECT_EQ(rt.own_stalls(), stalled ? 1u : 0u);
+    if (!stalled) continue;
+    // After the stall the peer stays silent: lost one timeout (50 ms) after the stalled tick.
+    const std::int64_t resumed = t;
+    std::int64_t lost_at = -1;
+    for (int k = 1; k <= 100 && lost_at < 0; ++k) {
+      rt.tick(resumed + k * ms, 0, 0);
+      if (rt.fault() == runtime::Fault::PeerLost) lost_at = k;
+    }
+    EXPECT_NEAR(static_cast<double>(lost_at), 51, 1.5);
+  }
+}
+
 TEST(NodeRuntime, NonFiniteCommandZeroesTheDeviceAtOnce) {
   transport::InProcessNetwork net;
   auto tr = net.transport_for("master");

@@ -243,7 +243,7 @@ DesignReport CscDobArchitecture::analyse(const LinkDelays& delays, bool with_del
 
 std::unique_ptr<NodeLaw> CscDobArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (role == "master")
     return std::make_unique<CscDobMasterNodeLaw>(make_csc_dob_master_law(params_, design_.gains),
                                                  make_csc_dob_master_observer(params_, design_.gains));

@@ -388,7 +388,7 @@ DesignReport CscMdofArchitecture::analyse(const LinkDelays& delays, bool with_de
 
 std::unique_ptr<NodeLaw> CscMdofArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), kJoints);
+    return make_operator_law(node, kJoints);
   if (role == "master") return std::make_unique<CscMdofMasterNodeLaw>(master_law());
   if (role == "slave") return std::make_unique<CscMdofSlaveNodeLaw>(slave_law());
   node.fail_here("csc_mdof has no role '" + role + "'");

@@ -377,7 +377,7 @@ DesignReport CscMmssArchitecture::analyse(const LinkDelays& delays, bool with_de
 std::unique_ptr<NodeLaw> CscMmssArchitecture::make_law(const std::string& node, const config::Section& section) const {
   int j = 0;
   if (is_master(node, "operator", params_.k(), &j))
-    return std::make_unique<OperatorLaw>(read_operator_mapping(section.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(section, 1);
   if (is_master(node, "master", params_.k(), &j))
     return std::make_unique<MmssMasterNodeLaw>(make_mmss_master_law(params_, gains_, j));
   if (node == "slave") return std::make_unique<MmssSlaveNodeLaw>(make_mmss_slave_law(params_, gains_));

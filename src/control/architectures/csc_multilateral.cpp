@@ -528,7 +528,7 @@ DesignReport CscMultilateralArchitecture::analyse(const LinkDelays& delays, bool
 std::unique_ptr<NodeLaw> CscMultilateralArchitecture::make_law(const std::string& role, const config::Section& node) const {
   const int k = params_.k(), l = params_.l();
   if (node_index(role, "operator", k) >= 0)
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (const int j = node_index(role, "master", k); j >= 0) return std::make_unique<CscMlMasterNodeLaw>(master_law(j));
   if (const int j = node_index(role, "slave", l); j >= 0) return std::make_unique<CscMlSlaveNodeLaw>(slave_law(j));
   node.fail_here("csc_multilateral has no node '" + role + "' (nodes: operator1.." + I(k - 1) + ", master1.." + I(k - 1) +

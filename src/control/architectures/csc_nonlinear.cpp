@@ -237,7 +237,7 @@ DesignReport CscNonlinearArchitecture::analyse(const LinkDelays& delays, bool wi
 
 std::unique_ptr<NodeLaw> CscNonlinearArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (role == "master") return std::make_unique<CscNonlinearMasterNodeLaw>(make_csc_nonlinear_master_law(params_, design_.gains),
                                                        zoh_compensation_);
   if (role == "slave")

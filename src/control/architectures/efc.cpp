@@ -206,7 +206,7 @@ DesignReport EfcArchitecture::analyse(const LinkDelays& delays, bool with_delay_
 
 std::unique_ptr<NodeLaw> EfcArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   const EfcLaw law = law_of(gains_);
   if (role == "master")
     return std::make_unique<EfcMasterNodeLaw>(law, EfcCompensator(gains_.C_m, N_), EfcCompensator(gains_.C4, N_));

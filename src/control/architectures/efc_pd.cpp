@@ -132,7 +132,7 @@ DesignReport EfcPdArchitecture::analyse(const LinkDelays& delays, bool with_dela
 
 std::unique_ptr<NodeLaw> EfcPdArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (role == "master") return std::make_unique<EfcPdMasterNodeLaw>(law_);
   if (role == "slave") return std::make_unique<EfcPdSlaveNodeLaw>(law_);
   node.fail_here("efc_pd has no role '" + role + "'");

@@ -166,7 +166,7 @@ DesignReport RbfnnArchitecture::analyse(const LinkDelays& delays, bool with_dela
 
 std::unique_ptr<NodeLaw> RbfnnArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (role == "master") return std::make_unique<RbfnnMasterNodeLaw>(p_);
   if (role == "slave") return std::make_unique<RbfnnSlaveNodeLaw>(p_);
   node.fail_here("rbfnn has no role '" + role + "'");

@@ -217,7 +217,7 @@ DesignReport ScEsoArchitecture::analyse(const LinkDelays& delays, bool with_dela
 
 std::unique_ptr<NodeLaw> ScEsoArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (role == "master") return std::make_unique<ScEsoMasterNodeLaw>(master_law(), master_observer(), start_from_measurement_);
   if (role == "slave") return std::make_unique<ScEsoSlaveNodeLaw>(slave_law(), slave_observer(), start_from_measurement_);
   node.fail_here("sc_eso has no role '" + role + "'");

@@ -584,7 +584,7 @@ DesignReport ScExtendedDobArchitecture::analyse(const LinkDelays& delays, bool w
 std::unique_ptr<NodeLaw> ScExtendedDobArchitecture::make_law(const std::string& role, const config::Section& node) const {
   const int k = params_.k(), l = params_.l();
   if (node_index(role, "operator", k) >= 0)
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (const int j = node_index(role, "master", k); j >= 0)
     return std::make_unique<ScxMasterNodeLaw>(master_law(j), master_observer(j), from_measurement_);
   if (const int j = node_index(role, "slave", l); j >= 0)

@@ -320,7 +320,7 @@ DesignReport ScFuzzyNdobArchitecture::analyse(const LinkDelays& delays, bool wit
 
 std::unique_ptr<NodeLaw> ScFuzzyNdobArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   const auto& D = design_.implemental;
   if (role == "master")
     return std::make_unique<FuzzyNdobMasterNodeLaw>(make_fuzzy_master_law(params_, design_.gains, D), params_.ndob,

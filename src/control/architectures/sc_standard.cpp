@@ -302,7 +302,7 @@ DesignReport ScStandardArchitecture::analyse(const LinkDelays& delays, bool with
 
 std::unique_ptr<NodeLaw> ScStandardArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
-    return std::make_unique<OperatorLaw>(read_operator_mapping(node.section("force", {"operator force mapping"})), 1);
+    return make_operator_law(node, 1);
   if (role != "master" && role != "slave") node.fail_here("sc_standard has no role '" + role + "'");
   if (params_.master.order() > 2)
     node.fail_here("sc_standard: the devices measure position and velocity only, so the runtime runs plants of order "
