@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 
 namespace csc::device {
@@ -49,6 +50,13 @@ struct DeviceState {
   bool ok = true;                                 ///< false: the device reports a fault
 };
 
+/// A device that cannot be opened (no link to its peer or hardware, a missing or refused
+/// driver library): the node stops before the trial with this message (exit code 7).
+class DeviceOpenError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// A device as the loop sees it. Implementations: simulated devices in device/, real
 /// drivers through the registry (device/registry.hpp).
 class Device {
@@ -56,6 +64,10 @@ class Device {
   virtual ~Device() = default;
   /// Description; valid from construction.
   virtual const DeviceInfo& info() const noexcept = 0;
+  /// Opens the link to the hardware before the trial (not real-time): a node calls it before
+  /// it reports Ready, so a device that cannot be reached stops the node with a clear error
+  /// (DeviceOpenError) instead of failing at the first deadline. Default: nothing to open.
+  virtual void connect() {}
   /// Prepares the device for a run starting at clock time `t0_ns` (not real-time).
   virtual void start(std::int64_t t0_ns) = 0;
   /// Reads the state at clock time `now_ns` (simulations integrate up to it). Real-time.

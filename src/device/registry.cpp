@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "device/sim_devices.hpp"
+#include "device/udp_bridge.hpp"
 
 namespace csc::device {
 
@@ -91,6 +92,9 @@ void register_builtin_devices(DeviceRegistry& r) {
   // Devices in device/sims/<type>.{hpp,cpp} declare `void register_<type>(DeviceRegistry&)`.
   register_two_link_arm_sim(r);
   register_constant_force_nd(r);
+  r.add("udp_bridge", make_udp_bridge,
+        "a device behind UDP packets of doubles (QUARC/Simulink stream blocks, a script, csc-udp-peer); timeouts and "
+        "sequence checks");
 }
 
 }  // namespace csc::device

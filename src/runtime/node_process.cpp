@@ -236,6 +236,9 @@ int guarded(const std::shared_ptr<spdlog::logger>& log, Body&& body) {
   } catch (const config::ConfigError& e) {
     log->error("{}", e.what());
     return kExitConfig;
+  } catch (const device::DeviceOpenError& e) {
+    log->error("device: {}", e.what());
+    return kExitDevice;
   } catch (const std::exception& e) {
     log->error("{}", e.what());
     return kExitInternal;
@@ -249,6 +252,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
   return guarded(log, [&]() -> int {
     log->info("trial {} ({}), fingerprint {}, {}", trial->id, trial->arch->name(), fingerprint_hex(trial->fingerprint),
               transport->describe());
+    node->device->connect();  // before Ready: an unreachable device stops the node here
     NodeRuntime rt(node->spec, *node->device, *node->law, *transport);
     Recorder rec(out_dir + "/" + node->name + ".csv", rt.record_columns());
     rt.attach_recorder(&rec);

@@ -16,6 +16,7 @@ enum ExitCode : int {
   kExitPeerTimeout = 4,    ///< peers not found before ready_timeout_s
   kExitSafeStop = 5,       ///< the trial ended in the safe state (peer lost, bad command, …)
   kExitInterrupted = 6,    ///< stopped by a signal or a stop command before the end
+  kExitDevice = 7,         ///< the node's device could not be opened (nothing started)
 };
 
 struct NodeOptions {

@@ -26,3 +26,10 @@ csc_test_pch(test_restart)
 add_dependencies(test_restart csc-master csc-slave csc-operator csc-sim csc-launch csc-estop)
 gtest_discover_tests(test_restart DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
+
+add_executable(test_udp_bridge test_udp_bridge.cpp)
+target_link_libraries(test_udp_bridge PRIVATE csc_test_deps)
+csc_test_pch(test_udp_bridge)
+add_dependencies(test_udp_bridge csc-master csc-slave csc-operator csc-udp-peer)
+gtest_discover_tests(test_udp_bridge DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
