@@ -72,7 +72,10 @@ int main(int argc, char** argv) {
   std::map<std::string, Seen> state;  // per node, from statuses that arrived after the first send
   std::int64_t first_send_ns = 0;
   try {
-    auto transport = csc::runtime::make_network_transport(*net, "csc-" + trial->id + "-estop");
+    // DDS-Security: csc-estop acts for the operator station with the launcher's identity.
+    csc::transport::NetworkSettings settings = *net;
+    if (trial->network.security.enabled()) settings.security = trial->network_for("launcher").security;
+    auto transport = csc::runtime::make_network_transport(settings, "csc-" + trial->id + "-estop");
     auto control = transport->make_control_channel("estop");
     control->on_status([&](const csc::transport::NodeStatus& s, std::int64_t arrival_ns) {
       std::lock_guard<std::mutex> l(mu);

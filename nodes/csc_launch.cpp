@@ -150,13 +150,19 @@ int main(int argc, char** argv) {
   try {
     // On this machine's interfaces: those of its first node (a multi-host trial's nodes list
     // their own interfaces and peers).
-    const auto& net = host.empty() ? trial->network : trial->node(local.front()->nodes.front())->network;
+    auto net = host.empty() ? trial->network : trial->node(local.front()->nodes.front())->network;
+    // DDS-Security: the launcher has its own identity, the trial's network.security with
+    // {node} = "launcher" (scripts/security always makes it).
+    if (trial->network.security.enabled()) net.security = trial->network_for("launcher").security;
     transport = csc::runtime::make_network_transport(net, "csc-" + trial->id + "-launcher");
     control = transport->make_control_channel("launcher");
     control->on_status([&](const csc::transport::NodeStatus& s, std::int64_t) {
       std::lock_guard<std::mutex> l(mu);
       status[s.node] = s;
     });
+  } catch (const csc::transport::SecurityRefused& e) {  // bad credentials: input, like a bad file
+    std::fprintf(stderr, "error: cannot open the DDS transport: %s\n", e.what());
+    return csc::runtime::kExitConfig;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: cannot open the DDS transport: %s\n", e.what());
     return csc::runtime::kExitInternal;

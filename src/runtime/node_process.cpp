@@ -221,12 +221,15 @@ std::string fault_message(const NodeRuntime& rt, const Trial& trial) {
 }
 
 /// Runs `body` (which returns an ExitCode); an exception it throws is logged and becomes
-/// kExitConfig (config::ConfigError) or kExitInternal (anything else).
+/// kExitConfig (config::ConfigError, transport::SecurityRefused) or kExitInternal (anything else).
 template <typename Body>
 int guarded(const std::shared_ptr<spdlog::logger>& log, Body&& body) {
   try {
     return body();
   } catch (const config::ConfigError& e) {
+    log->error("{}", e.what());
+    return kExitConfig;
+  } catch (const transport::SecurityRefused& e) {  // credentials are input too
     log->error("{}", e.what());
     return kExitConfig;
   } catch (const std::exception& e) {

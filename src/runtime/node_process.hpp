@@ -11,7 +11,7 @@ namespace csc::runtime {
 enum ExitCode : int {
   kExitOk = 0,
   kExitInternal = 1,       ///< unexpected error (bug, I/O)
-  kExitConfig = 2,         ///< the trial file or an override is invalid (nothing started)
+  kExitConfig = 2,         ///< the trial file, an override or the DDS-Security credentials are invalid (nothing started)
   kExitPeerMismatch = 3,   ///< a peer runs a different trial (fingerprint)
   kExitPeerTimeout = 4,    ///< peers not found before ready_timeout_s
   kExitSafeStop = 5,       ///< the trial ended in the safe state (peer lost, bad command, …)

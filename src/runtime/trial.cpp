@@ -6,8 +6,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cctype>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "device/registry.hpp"
@@ -42,7 +46,7 @@ TrialNode* Trial::node(const std::string& name) {
 
 bool same_network_settings(const transport::NetworkSettings& a, const transport::NetworkSettings& b) {
   return a.backend == b.backend && a.domain == b.domain && a.partition == b.partition && a.interfaces == b.interfaces &&
-         a.peers == b.peers && a.shared_memory == b.shared_memory;
+         a.peers == b.peers && a.shared_memory == b.shared_memory && a.security == b.security;
 }
 
 const ProcessGroup* Trial::process(const std::string& name) const {
@@ -89,6 +93,87 @@ transport::NetworkSettings read_network(const config::Section& n, const transpor
   return ns;
 }
 
+// `network.security`: DDS-Security credentials, six file paths. Relative paths are relative to
+// the trial file's directory (the credentials travel with the trial, wherever a node is started
+// from); "{node}" stands for the participant's name (a node, or "launcher" for csc-launch), so
+// one trial-level section names every node's own identity. A node's `network.security` overrides
+// single keys. Paths stay templates here; resolve_security() substitutes and checks them.
+struct SecurityKey {
+  const char* key;
+  std::string transport::SecuritySettings::*field;
+  const char* doc;
+};
+const SecurityKey kSecurityKeys[] = {
+    {"identity_ca", &transport::SecuritySettings::identity_ca, "DDS-Security: CA certificate of every identity (PEM)"},
+    {"permissions_ca", &transport::SecuritySettings::permissions_ca,
+     "DDS-Security: CA certificate that signed governance and permissions (PEM)"},
+    {"governance", &transport::SecuritySettings::governance, "DDS-Security: signed governance document (S/MIME .p7s)"},
+    {"certificate", &transport::SecuritySettings::certificate,
+     "DDS-Security: the participant's identity certificate (PEM; {node}: the node's name)"},
+    {"private_key", &transport::SecuritySettings::private_key, "DDS-Security: the participant's private key (PEM)"},
+    {"permissions", &transport::SecuritySettings::permissions,
+     "DDS-Security: the participant's signed permissions document (S/MIME .p7s)"},
+};
+
+/// Where each security path was written (for errors found once {node} is substituted).
+struct SecuritySource {
+  std::optional<config::Section> trial, node;  // sections that set keys (node wins)
+};
+
+void read_security(const config::Section& network, transport::SecuritySettings& sec, std::optional<config::Section>& from,
+                   config::Schema& schema) {
+  auto s = network.optional_section("security", {"DDS-Security credentials (absent: unsecured); scripts/security makes them"});
+  if (!s) {
+    // Still documented in the config reference (generated from the schema of the shipped
+    // scenarios, which cannot carry credentials): all six are required in the section.
+    for (const auto& k : kSecurityKeys)
+      schema.record(network.key_path("security") + "." + k.key, {"string", "", "", "", k.doc});
+    return;
+  }
+  for (const auto& k : kSecurityKeys) {
+    std::string v = s->text_or(k.key, sec.*k.field, {k.doc});
+    if (s->has(k.key) && v.empty()) s->fail(k.key, "expected a file path, got an empty string");
+    sec.*k.field = v;
+  }
+  from = *s;
+}
+
+/// Substitutes {node} with `name`, makes relative paths relative to the trial file's directory
+/// and checks every file is readable; `fail(key, problem)` (which throws) otherwise.
+template <typename Fail>
+void resolve_security_paths(transport::SecuritySettings& sec, const std::string& name, const std::string& trial_path,
+                            Fail&& fail) {
+  if (!sec.enabled()) return;
+  const std::filesystem::path dir = std::filesystem::absolute(trial_path).parent_path();
+  for (const auto& k : kSecurityKeys) {
+    std::string& v = sec.*k.field;
+    if (v.empty())
+      fail(k.key, std::string("expected key '") + k.key + "' too: DDS-Security needs all of identity_ca, "
+                  "permissions_ca, governance, certificate, private_key, permissions");
+    for (std::size_t at; (at = v.find("{node}")) != std::string::npos;) v.replace(at, 6, name);
+    std::filesystem::path p(v);
+    if (p.is_relative()) p = dir / p;
+    v = p.lexically_normal().string();
+    std::FILE* f = std::fopen(v.c_str(), "rb");
+    if (f == nullptr)
+      fail(k.key, "cannot read " + v + " (for " + name + "): " + std::strerror(errno) +
+                      " (scripts/security OUT_DIR NODE... makes the credentials)");
+    std::fclose(f);
+  }
+}
+
+/// resolve_security_paths with ConfigErrors at the key that named the file (a node's own
+/// `network.security` key, else the trial's).
+void resolve_security(transport::SecuritySettings& sec, const std::string& name, const std::string& trial_path,
+                      const SecuritySource& src) {
+  resolve_security_paths(sec, name, trial_path, [&](const char* key, const std::string& problem) {
+    // At least one of them is set: security is enabled only by a key in one of them.
+    const config::Section& where = (src.node && (src.node->has(key) || !src.trial)) ? *src.node : *src.trial;
+    if (!where.has(key)) where.fail_here(problem);
+    where.fail(key, problem);
+  });
+}
+
 
 /// Puts `n` into its process group: the one its `process:` key names (checked to agree on
 /// host and network), else one per node, or per host and network settings with
@@ -118,7 +203,11 @@ void assign_process(Trial& t, TrialNode& n, const config::Section& ns, bool per_
     if (first && !same_network_settings(first->network, n.network))
       ns.fail(named ? "process" : "network",
               "nodes of one process share one DDS participant: expected the network settings of node " + g.nodes.front() +
-                  " (process '" + g.name + "')");
+                  " (process '" + g.name + "')" +
+                  (first->network.security == n.network.security
+                       ? std::string()
+                       : std::string("; their network.security credentials differ (a per-node identity, e.g. {node} in "
+                                     "the paths, needs one process per node)")));
     g.nodes.push_back(n.name);
     return;
   }
@@ -126,6 +215,14 @@ void assign_process(Trial& t, TrialNode& n, const config::Section& ns, bool per_
 }
 
 }  // namespace
+
+transport::NetworkSettings Trial::network_for(const std::string& participant) const {
+  transport::NetworkSettings n = network;
+  resolve_security_paths(n.security, participant, path, [&](const char* key, const std::string& problem) {
+    throw std::invalid_argument(path + ": network.security." + key + ": " + problem);
+  });
+  return n;
+}
 
 std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std::string>& overrides,
                                   const LoadOptions& options) {
@@ -216,11 +313,16 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
                                   " 1/s); set safety.allow_unstable_design: true to run it anyway");
 
   // network:, runtime:, output:
+  SecuritySource security_source;
   {
     transport::NetworkSettings base;  // NetworkSettings' defaults: Fast DDS, domain 0, loopback only
     base.partition = "csc-" + t->id;
-    if (auto n = top.optional_section("network", {"DDS settings of every node"})) t->network = read_network(*n, base);
-    else t->network = base;
+    if (auto n = top.optional_section("network", {"DDS settings of every node"})) {
+      t->network = read_network(*n, base);
+      read_security(*n, t->network.security, security_source.trial, t->schema);
+    } else {
+      t->network = base;
+    }
   }
   bool processes_per_host = false;
   if (auto r = top.optional_section("runtime", {"real-time settings of the node loops"})) {
@@ -268,10 +370,14 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     ctx.nominal = t->arch->nominal_model(r.node());
     n.device = device::DeviceRegistry::global().create(ns.section("device", {"the node's device (registry type)"}), ctx);
     n.law = t->arch->make_law(r.node(), ns);
-    if (auto nn = ns.optional_section("network", {"this node's DDS settings (override the trial's network:)"}))
+    SecuritySource node_security{security_source.trial, std::nullopt};
+    if (auto nn = ns.optional_section("network", {"this node's DDS settings (override the trial's network:)"})) {
       n.network = read_network(*nn, t->network);
-    else
+      read_security(*nn, n.network.security, node_security.node, t->schema);
+    } else {
       n.network = t->network;
+    }
+    resolve_security(n.network.security, n.name, t->path, node_security);
     n.host = ns.text_or("host", "", {"machine this node runs on (csc-launch --host starts only that host's nodes)"});
     if (!n.host.empty()) check_identifier(ns, "host", n.host);
     n.process = ns.text_or("process", "", {"process to run in with the other nodes naming it (one DDS participant)"});

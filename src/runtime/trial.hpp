@@ -27,7 +27,7 @@ struct TrialNode {
   std::unique_ptr<device::Device> device;
   std::unique_ptr<control::NodeLaw> law;
   NodeSpec spec;      ///< ports (with delays), safety, fingerprint; incarnation set at start
-  transport::NetworkSettings network;  ///< the trial's network: with this node's overrides
+  transport::NetworkSettings network;  ///< `network:`; security paths still hold "{node}" (see network_for)  ///< the trial's network: with this node's overrides
   std::string host;     ///< machine the node runs on (`nodes.<n>.host`; "" = any): csc-launch --host
   std::string process;  ///< name of the process the node runs in (see ProcessGroup)
   /// Fault injection (`nodes.<n>.inject_busy`): after every tick in [from, from + for) the loop
@@ -80,6 +80,11 @@ struct Trial {
   TrialNode* node(const std::string& name);
   /// Process group by name, or nullptr.
   const ProcessGroup* process(const std::string& name) const;
+  /// The trial-level network settings for a participant that is no node (csc-launch's
+  /// "launcher", csc-estop, test tools): "{node}" in the security paths replaced by
+  /// `participant`, relative paths resolved against the trial file's directory; throws
+  /// std::invalid_argument naming the key when a file is missing.
+  transport::NetworkSettings network_for(const std::string& participant) const;
   /// Names of the hosts the nodes name ("" for nodes without a host), in trial order.
   std::vector<std::string> hosts() const;
   /// Offset of node `index`'s deadlines from the common start: index · period / nodes when

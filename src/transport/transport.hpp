@@ -9,10 +9,15 @@
 // virtual clock (transport/inprocess).
 #pragma once
 
+#include <cerrno>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <functional>
 #include <memory>
+#include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "transport/sample.hpp"
@@ -135,6 +140,58 @@ class Transport {
   virtual std::string describe() const = 0;
 };
 
+/// DDS-Security credentials of one participant (`network.security`), all file paths (absolute
+/// once the trial loader has resolved them). Every path empty: an unsecured participant.
+/// With them set, a DDS backend loads the builtin plugins (authentication PKI-DH, access
+/// control Permissions, cryptography AES-GCM-GMAC) and refuses to create the participant when
+/// the middleware rejects a document (std::runtime_error naming the files).
+struct SecuritySettings {
+  std::string identity_ca;     ///< CA certificate that signed every identity (PEM)
+  std::string permissions_ca;  ///< CA certificate that signed governance and permissions (PEM)
+  std::string governance;      ///< signed governance document (S/MIME, .p7s)
+  std::string certificate;     ///< this participant's identity certificate (PEM)
+  std::string private_key;     ///< its private key (PEM)
+  std::string permissions;     ///< its signed permissions document (S/MIME, .p7s)
+
+  /// True when any path is set (the loader requires then all six).
+  bool enabled() const noexcept {
+    return !identity_ca.empty() || !permissions_ca.empty() || !governance.empty() || !certificate.empty() ||
+           !private_key.empty() || !permissions.empty();
+  }
+  bool operator==(const SecuritySettings&) const = default;
+  /// "certificate=..., private_key=..., ..." for messages.
+  std::string describe() const {
+    return "identity_ca=" + identity_ca + ", permissions_ca=" + permissions_ca + ", governance=" + governance +
+           ", certificate=" + certificate + ", private_key=" + private_key + ", permissions=" + permissions;
+  }
+};
+
+/// A participant its DDS-Security plugins refused (a bad signature, expired permissions, a
+/// certificate of another CA, ...): bad input, not a bug (node processes exit 2 on it). The
+/// message names the credential files and, when the middleware says, why.
+class SecurityRefused : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Throws std::invalid_argument naming the key and the path when a security path is empty or
+/// its file cannot be read (the middleware's own messages about a missing file are vague).
+inline void check_security_files(const SecuritySettings& s) {
+  const std::pair<const char*, const std::string*> files[] = {
+      {"identity_ca", &s.identity_ca}, {"permissions_ca", &s.permissions_ca}, {"governance", &s.governance},
+      {"certificate", &s.certificate}, {"private_key", &s.private_key},       {"permissions", &s.permissions}};
+  for (const auto& [key, path] : files) {
+    if (path->empty())
+      throw std::invalid_argument(std::string("network.security.") + key +
+                                  " is empty: DDS-Security needs all six credential files");
+    std::FILE* f = std::fopen(path->c_str(), "rb");
+    if (f == nullptr)
+      throw std::invalid_argument(std::string("network.security.") + key + ": cannot read " + *path + ": " +
+                                  std::strerror(errno));
+    std::fclose(f);
+  }
+}
+
 /// Network settings of one node (the `network:` section of a trial file).
 struct NetworkSettings {
   std::string backend = "fastdds";           ///< "fastdds" or "cyclonedds" ("inprocess": csc-sim)
@@ -143,6 +200,7 @@ struct NetworkSettings {
   std::vector<std::string> interfaces{"127.0.0.1"};  ///< allowed interface addresses
   std::vector<std::string> peers;            ///< unicast discovery peers (addresses)
   bool shared_memory = false;                ///< Fast DDS shared-memory transport (same host only)
+  SecuritySettings security;                 ///< DDS-Security; empty: unsecured
 };
 
 }  // namespace csc::transport

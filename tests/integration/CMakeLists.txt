@@ -26,3 +26,10 @@ csc_test_pch(test_restart)
 add_dependencies(test_restart csc-master csc-slave csc-operator csc-sim csc-launch csc-estop)
 gtest_discover_tests(test_restart DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
+
+add_executable(test_dds_security test_dds_security.cpp)
+target_link_libraries(test_dds_security PRIVATE csc_test_deps csc_node)
+csc_test_pch(test_dds_security)
+add_dependencies(test_dds_security csc-launch csc-master csc-slave csc-operator csc-sim)
+gtest_discover_tests(test_dds_security DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)

@@ -14,7 +14,9 @@
 #include <atomic>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace csc::test {
@@ -23,7 +25,10 @@ class RtpsPacketCounter {
  public:
   /// Counts UDP packets to the ports of DDS `domain` (7400 + 250·domain + 0…249) or to the
   /// default discovery multicast group 239.255.0.1, on interface `ifname`.
-  RtpsPacketCounter(const std::string& ifname, int domain) : ifname_(ifname) {
+  /// With a `needle`, also counts the packets whose UDP payload contains it (needle_count()):
+  /// e.g. a partition name, which an unsecured participant announces in clear text.
+  RtpsPacketCounter(const std::string& ifname, int domain, std::string needle = "")
+      : ifname_(ifname), needle_(std::move(needle)) {
     lo_port_ = static_cast<std::uint16_t>(7400 + 250 * domain);
     hi_port_ = static_cast<std::uint16_t>(lo_port_ + 249);
     fd_ = socket(AF_PACKET, SOCK_RAW, htons(ETH_P_ALL));
@@ -46,6 +51,7 @@ class RtpsPacketCounter {
   }
   bool ok() const { return fd_ >= 0; }
   std::uint64_t count() const { return count_.load(); }
+  std::uint64_t needle_count() const { return needle_count_.load(); }
   const std::string& interface_name() const { return ifname_; }
 
   /// Names of the interfaces that are up, loopback excluded.
@@ -75,15 +81,22 @@ class RtpsPacketCounter {
       const bool mcast = ip[16] == 239 && ip[17] == 255 && ip[18] == 0 && ip[19] == 1;
       const unsigned char* udp = ip + ihl;
       const std::uint16_t dport = static_cast<std::uint16_t>((udp[2] << 8) | udp[3]);
-      if (mcast || (dport >= lo_port_ && dport <= hi_port_)) count_.fetch_add(1);
+      if (!(mcast || (dport >= lo_port_ && dport <= hi_port_))) continue;
+      count_.fetch_add(1);
+      if (!needle_.empty() &&
+          std::string_view(reinterpret_cast<const char*>(udp + 8), static_cast<std::size_t>(n - (udp + 8 - buf)))
+                  .find(needle_) != std::string_view::npos)
+        needle_count_.fetch_add(1);
     }
   }
 
   std::string ifname_;
+  std::string needle_;
   int fd_ = -1;
   std::uint16_t lo_port_ = 0, hi_port_ = 0;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> count_{0};
+  std::atomic<std::uint64_t> needle_count_{0};
   std::thread thread_;
 };
 

@@ -16,3 +16,16 @@ target_include_directories(csc_transport_cyclonedds SYSTEM PRIVATE
   $<TARGET_PROPERTY:csc_msgs_cyclonedds,INTERFACE_INCLUDE_DIRECTORIES>)
 target_compile_options(csc_transport_cyclonedds PRIVATE
   "$<$<COMPILE_LANGUAGE:CXX>:${CSC_WARNINGS}>")
+# DDS-Security plugins (authentication, access control, cryptography). Debian's libddsc0debian
+# puts them in a private directory that is not on the loader's search path, so the domain
+# configuration names them by full path (cyclonedds_qos.cpp); empty when not installed, and a
+# secured Cyclone participant is then refused with that reason.
+find_path(CSC_CYCLONE_SECURITY_DIR libdds_security_auth.so
+  PATHS ${CMAKE_LIBRARY_ARCHITECTURE_DIRS} /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE} /usr/lib /usr/local/lib
+  PATH_SUFFIXES libddsc0debian . NO_DEFAULT_PATH)
+if(NOT CSC_CYCLONE_SECURITY_DIR)
+  set(CSC_CYCLONE_SECURITY_DIR "")
+endif()
+message(STATUS "Cyclone DDS security plugins: ${CSC_CYCLONE_SECURITY_DIR}")
+target_compile_definitions(csc_transport_cyclonedds PRIVATE
+  CSC_CYCLONE_SECURITY_DIR="${CSC_CYCLONE_SECURITY_DIR}")

@@ -126,6 +126,18 @@ void validate(const NetworkSettings& s) {
       throw std::invalid_argument("network.interfaces: '" + i +
                                   "' is not an address of any interface of this host");
   }
+  if (s.security.enabled()) {
+    check_security_files(s.security);
+    for (const std::string* path : {&s.security.identity_ca, &s.security.permissions_ca, &s.security.governance,
+                                    &s.security.certificate, &s.security.private_key, &s.security.permissions})
+      if (path->find_first_of("<>&\"'$") != std::string::npos)
+        throw std::invalid_argument("network.security: the path '" + *path +
+                                    "' contains one of <>&\"'$, which the Cyclone DDS configuration cannot carry");
+    if (std::string(CSC_CYCLONE_SECURITY_DIR).empty())
+      throw std::invalid_argument(
+          "network.security: the Cyclone DDS security plugins (libdds_security_auth.so, ...) were not found when "
+          "csc-teleop was built (Debian: package libddsc0debian); use the fastdds backend for secured nodes");
+  }
   for (const auto& p : s.peers) {
     std::uint32_t a = 0;
     if (!parse_ipv4(p, a))
@@ -171,6 +183,29 @@ std::string config_xml(const NetworkSettings& s, int participant_index) {
   x += "<LeaseDuration>" + std::to_string(kLeaseDurationS) + "s</LeaseDuration>";
   x += "</Discovery>";
   x += "<SharedMemory><Enable>false</Enable></SharedMemory>";
+  if (s.security.enabled()) {
+    // DDS-Security: the builtin plugins, by full path (not on the loader's search path in
+    // Debian, see CMakeLists.txt); validate() rejected paths with XML or "$" characters.
+    const std::string dir = CSC_CYCLONE_SECURITY_DIR;
+    auto lib = [&](const char* file, const char* what) {
+      return "<Library path=\"" + dir + "/" + file + "\" initFunction=\"init_" + what +
+             "\" finalizeFunction=\"finalize_" + what + "\"/>";
+    };
+    const auto& c = s.security;
+    x += "<Security>";
+    x += "<Authentication>" + lib("libdds_security_auth.so", "authentication");
+    x += "<IdentityCertificate>file:" + c.certificate + "</IdentityCertificate>";
+    x += "<IdentityCA>file:" + c.identity_ca + "</IdentityCA>";
+    x += "<PrivateKey>file:" + c.private_key + "</PrivateKey>";
+    x += "</Authentication>";
+    x += "<AccessControl>" + lib("libdds_security_ac.so", "access_control");
+    x += "<PermissionsCA>file:" + c.permissions_ca + "</PermissionsCA>";
+    x += "<Governance>file:" + c.governance + "</Governance>";
+    x += "<Permissions>file:" + c.permissions + "</Permissions>";
+    x += "</AccessControl>";
+    x += "<Cryptographic>" + lib("libdds_security_crypto.so", "crypto") + "</Cryptographic>";
+    x += "</Security>";
+  }
   x += "</Domain></CycloneDDS>";
   return x;
 }

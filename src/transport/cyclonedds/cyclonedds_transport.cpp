@@ -160,6 +160,10 @@ struct Core {
       Qos pq(dds_create_qos());
       dds_qset_entity_name(pq.get(), name.c_str());
       participant = dds_create_participant(local_domain, pq.get(), nullptr);
+      if (participant < 0 && settings.security.enabled())
+        throw SecurityRefused("cyclonedds: DDS-Security refused the credentials of participant '" + name +
+                              "' on domain " + std::to_string(settings.domain) + " (" + settings.security.describe() +
+                              "): " + rc_text(participant) + "; Cyclone DDS's security plugins log the reason above");
       if (participant < 0) fail("cannot create participant '" + name + "'", participant);
       created_ns = monotonic_ns();
       dds_guid_t g{};
@@ -194,8 +198,18 @@ struct Core {
       const int idx = acquire_participant_index(settings.domain, first);
       if (idx < 0) break;
       const std::string x = config_xml(settings, idx);
-      const dds_domainid_t local = next_local_domain_id();
+      // Cyclone 0.10's access control matches the governance and permissions domains against
+      // the *local* domain id, not Discovery/ExternalDomainId: a secured participant's local
+      // domain is the trial's (so one secured participant per domain and process).
+      const bool secured = settings.security.enabled();
+      const dds_domainid_t local =
+          secured ? static_cast<dds_domainid_t>(settings.domain) : next_local_domain_id();
       const dds_entity_t d = dds_create_domain(local, x.c_str());
+      if (d < 0 && secured && d == DDS_RETCODE_PRECONDITION_NOT_MET) {
+        release_participant_index(settings.domain, idx);
+        throw std::runtime_error("cyclonedds: a secured participant of domain " + std::to_string(settings.domain) +
+                                 " exists in this process already (one per domain and process)");
+      }
       if (d >= 0) {
         participant_index = idx;
         local_domain = local;
@@ -885,7 +899,10 @@ std::string CycloneDdsTransport::describe() const {
   return "cyclonedds domain=" + std::to_string(s.domain) + " partition=" + s.partition +
          " interfaces=[" + cyclonedds_detail::join(s.interfaces) + "] peers=[" +
          cyclonedds_detail::join(s.peers) + "] index=" + std::to_string(core_->participant_index) +
-         " shm=off";
+         " shm=off" +
+         (s.security.enabled() ? " security=dds_security_auth+dds_security_ac+dds_security_crypto certificate=" +
+                                     s.security.certificate
+                               : "");
 }
 
 CycloneDdsParticipantInfo CycloneDdsTransport::participant_info() const {

@@ -166,6 +166,7 @@ void validate(const NetworkSettings& s) {
       throw std::invalid_argument("network.interfaces: '" + i +
                                   "' is not an address of any interface of this host");
   }
+  if (s.security.enabled()) check_security_files(s.security);
   for (const auto& p : s.peers) {
     std::uint32_t a = 0;
     if (!parse_ipv4(p, a))
@@ -215,6 +216,24 @@ dds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::s
   if (s.shared_memory) {
     b.metatrafficUnicastLocatorList.push_back(shm_locator());
     wp.default_unicast_locator_list.push_back(shm_locator());
+  }
+
+  // DDS-Security: the builtin plugins of the DDS-Security spec, set through participant
+  // properties (Fast DDS reads "file://PATH" URIs). Every RTPS message is then encoded before it
+  // reaches a transport (rtps_protection in the governance), the SHM transport included; data
+  // sharing, which would hand samples over outside the crypto plugin, is off on every endpoint.
+  if (s.security.enabled()) {
+    auto& props = q.properties().properties();
+    auto set = [&](const char* key, const std::string& value) { props.emplace_back(key, value); };
+    set("dds.sec.auth.plugin", "builtin.PKI-DH");
+    set("dds.sec.auth.builtin.PKI-DH.identity_ca", "file://" + s.security.identity_ca);
+    set("dds.sec.auth.builtin.PKI-DH.identity_certificate", "file://" + s.security.certificate);
+    set("dds.sec.auth.builtin.PKI-DH.private_key", "file://" + s.security.private_key);
+    set("dds.sec.access.plugin", "builtin.Access-Permissions");
+    set("dds.sec.access.builtin.Access-Permissions.permissions_ca", "file://" + s.security.permissions_ca);
+    set("dds.sec.access.builtin.Access-Permissions.governance", "file://" + s.security.governance);
+    set("dds.sec.access.builtin.Access-Permissions.permissions", "file://" + s.security.permissions);
+    set("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
   }
 
   std::vector<std::string> peer_addresses = s.interfaces;

@@ -89,6 +89,12 @@ eprosima::fastdds::dds::SubscriberQos subscriber_qos(const std::string& partitio
 int acquire_participant_id(int domain, const std::vector<std::string>& interfaces);
 void release_participant_id(int domain, int participant_id) noexcept;
 
+/// After Fast DDS refused `s` (it logs no reason): repeats the builtin plugins' checks
+/// (certificate chain and dates, key/certificate pair, S/MIME signatures of governance and
+/// permissions against permissions_ca, the permissions' validity) and returns the first
+/// problem, naming its file; "" when every check passes (security_diagnosis.cpp).
+std::string diagnose_security(const SecuritySettings& s);
+
 /// "a, b, c" of a list, for messages.
 std::string join(const std::vector<std::string>& v);
 

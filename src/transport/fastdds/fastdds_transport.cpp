@@ -20,6 +20,7 @@
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -53,6 +54,40 @@ namespace {
 
 constexpr std::size_t kNodeNameMax = 64;     // sample node (key), NodeStatus.node, TrialCommand.from
 constexpr int kMaxTakesPerCallback = 1024;   // bound of one listener's take loop
+
+/// Keeps the last few error entries Fast DDS logs about security (category "SECURITY*"), so
+/// a participant the plugins refuse can say why: create_participant() only returns null.
+/// Registered once per process next to Fast DDS's default console consumer (which still prints).
+class SecurityErrorLog final : public dds::LogConsumer {
+ public:
+  static SecurityErrorLog& install() {
+    static SecurityErrorLog* self = [] {
+      auto c = std::make_unique<SecurityErrorLog>();
+      SecurityErrorLog* raw = c.get();
+      dds::Log::RegisterConsumer(std::move(c));  // the Log owns it for the process's lifetime
+      return raw;
+    }();
+    return *self;
+  }
+  void Consume(const dds::Log::Entry& e) override {
+    if (e.kind != dds::Log::Kind::Error) return;
+    const std::string cat = e.context.category ? e.context.category : "";
+    if (cat.find("SECURITY") == std::string::npos) return;
+    std::lock_guard<std::mutex> l(mu_);
+    lines_.push_back(e.message);
+    if (lines_.size() > 8) lines_.erase(lines_.begin());
+  }
+  /// Entries so far (after flushing Fast DDS's log queue), then forgets them.
+  std::vector<std::string> take() {
+    dds::Log::Flush();
+    std::lock_guard<std::mutex> l(mu_);
+    return std::exchange(lines_, {});
+  }
+
+ private:
+  std::mutex mu_;
+  std::vector<std::string> lines_;
+};
 
 template <typename T>
 std::string to_text(const T& v) {
@@ -184,9 +219,20 @@ struct Core {
     participant_id = acquire_participant_id(settings.domain, settings.interfaces);
     try {
       auto* factory = dds::DomainParticipantFactory::get_instance();
+      const bool secured = settings.security.enabled();
+      if (secured) SecurityErrorLog::install().take();  // only this creation's errors count
       participant = factory->create_participant(
           static_cast<dds::DomainId_t>(settings.domain),
           participant_qos(settings, name, participant_id), &listener, dds::StatusMask::none());
+      if (participant == nullptr && secured) {
+        std::string why;
+        for (const auto& l : SecurityErrorLog::install().take()) why += (why.empty() ? "" : "; ") + l;
+        if (const std::string d = diagnose_security(settings.security); !d.empty())
+          why += (why.empty() ? "" : "; ") + d;
+        throw SecurityRefused("fastdds: DDS-Security refused the credentials of participant '" + name +
+                                 "' on domain " + std::to_string(settings.domain) + " (" + settings.security.describe() +
+                                 "): " + (why.empty() ? std::string("no reason logged") : why));
+      }
       if (participant == nullptr)
         throw std::runtime_error("fastdds: cannot create participant '" + name + "' on domain " +
                                  std::to_string(settings.domain));
@@ -870,7 +916,10 @@ std::string FastDdsTransport::describe() const {
   const auto& s = core_->settings;
   return "fastdds domain=" + std::to_string(s.domain) + " partition=" + s.partition +
          " interfaces=[" + fastdds_detail::join(s.interfaces) + "] peers=[" +
-         fastdds_detail::join(s.peers) + "] shm=" + (s.shared_memory ? "on" : "off");
+         fastdds_detail::join(s.peers) + "] shm=" + (s.shared_memory ? "on" : "off") +
+         (s.security.enabled() ? " security=builtin.PKI-DH+builtin.Access-Permissions+builtin.AES-GCM-GMAC certificate=" +
+                                     s.security.certificate
+                               : "");
 }
 
 FastDdsParticipantInfo FastDdsTransport::participant_info() const {

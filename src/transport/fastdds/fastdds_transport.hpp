@@ -151,8 +151,10 @@ class FastDdsControlChannel final : public ControlChannel {
 class FastDdsTransport final : public Transport {
  public:
   /// Validates `settings` (std::invalid_argument: backend, domain 0..232, interface/peer
-  /// address strings, interface not on this host, wildcard partition), then creates and
-  /// enables the confined participant (std::runtime_error if Fast DDS refuses).
+  /// address strings, interface not on this host, wildcard partition, unreadable security
+  /// file), then creates and enables the confined participant (std::runtime_error if Fast DDS
+  /// refuses; with security, the message names the files and what Fast DDS's security plugins
+  /// logged, e.g. a bad signature or expired permissions).
   FastDdsTransport(const NetworkSettings& settings, const std::string& participant_name);
   ~FastDdsTransport() override;
   FastDdsTransport(const FastDdsTransport&) = delete;
@@ -161,7 +163,9 @@ class FastDdsTransport final : public Transport {
   std::unique_ptr<Publisher> make_publisher(const TopicSpec& spec) override;
   std::unique_ptr<Subscriber> make_subscriber(const TopicSpec& spec) override;
   std::unique_ptr<ControlChannel> make_control_channel(const std::string& node) override;
-  /// "fastdds domain=N partition=P interfaces=[a,b] peers=[c] shm=off"
+  /// "fastdds domain=N partition=P interfaces=[a,b] peers=[c] shm=off", then, for a secured
+  /// participant, " security=builtin.PKI-DH+builtin.Access-Permissions+builtin.AES-GCM-GMAC
+  /// certificate=PATH".
   std::string describe() const override;
 
   /// Same endpoints with their concrete type (diagnostics: matched(), rejected(), ...).
