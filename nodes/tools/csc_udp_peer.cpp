@@ -36,14 +36,6 @@ namespace {
 volatile std::sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
-sockaddr_in to_sockaddr(const csc::device::UdpEndpoint& e) {
-  sockaddr_in s{};
-  s.sin_family = AF_INET;
-  s.sin_port = htons(static_cast<std::uint16_t>(e.port));
-  inet_pton(AF_INET, e.host.c_str(), &s.sin_addr);
-  return s;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -83,7 +75,7 @@ int main(int argc, char** argv) {
   const auto order = order_text == "big" ? device::UdpByteOrder::Big : device::UdpByteOrder::Little;
 
   const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  const sockaddr_in local = to_sockaddr(listen), remote = to_sockaddr(send_to);
+  const sockaddr_in local = device::to_sockaddr(listen), remote = device::to_sockaddr(send_to);
   if (fd < 0 || ::bind(fd, reinterpret_cast<const sockaddr*>(&local), sizeof local) != 0) {
     std::fprintf(stderr, "error: cannot bind %s: %s\n", listen.text().c_str(), std::strerror(errno));
     return 1;

@@ -29,8 +29,6 @@ bool parse_udp_endpoint(const std::string& text, UdpEndpoint& out) {
   return true;
 }
 
-namespace {
-
 sockaddr_in to_sockaddr(const UdpEndpoint& e) {
   sockaddr_in s{};
   s.sin_family = AF_INET;
@@ -38,8 +36,6 @@ sockaddr_in to_sockaddr(const UdpEndpoint& e) {
   inet_pton(AF_INET, e.host.c_str(), &s.sin_addr);
   return s;
 }
-
-}  // namespace
 
 UdpBridgeDevice::UdpBridgeDevice(Params p) : p_(std::move(p)), remote_(to_sockaddr(p_.remote)) {}
 

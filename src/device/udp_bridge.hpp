@@ -47,6 +47,8 @@ struct UdpEndpoint {
 };
 /// Parses "a.b.c.d:port" (port 1..65535); false when malformed.
 bool parse_udp_endpoint(const std::string& text, UdpEndpoint& out);
+/// The socket address of a parsed endpoint.
+sockaddr_in to_sockaddr(const UdpEndpoint& e);
 
 /// What the bridge saw (readable after, or racily during, a run).
 struct UdpBridgeCounters {

@@ -33,18 +33,7 @@ constexpr double kLimit = 5.0;          // master's device input limit, N·m (se
 
 std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
 
-std::size_t lines_of(const std::string& path) {
-  std::ifstream f(path);
-  std::size_t n = 0;
-  std::string l;
-  while (std::getline(f, l)) ++n;
-  return n;
-}
 
-std::string text_of(const std::string& path) {
-  std::ifstream f(path);
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
 
 const std::vector<double>& col(const runtime::Recording& r, const std::string& name) {
   const int c = r.column(name);
@@ -75,9 +64,9 @@ TEST(Restart, KilledSlaveRestartsJoinsAndIsReengagedWithoutAJump) {
   bool ran = false;
   for (int i = 0; i < 600 && !ran; ++i) {
     std::this_thread::sleep_for(100ms);
-    ran = lines_of(dir / "run/slave.csv") > 5000;
+    ran = test::lines_of(dir / "run/slave.csv") > 5000;
   }
-  ASSERT_TRUE(ran) << "the trial never ran: " << text_of(dir / "master.out");
+  ASSERT_TRUE(ran) << "the trial never ran: " << test::text_of(dir / "master.out");
   kill(slave, SIGKILL);
   EXPECT_EQ(test::wait_or_kill(slave, 10s), 128 + SIGKILL);
   // Leave the master in its safe state for a while, then start the slave again: a new process,
@@ -88,7 +77,7 @@ TEST(Restart, KilledSlaveRestartsJoinsAndIsReengagedWithoutAJump) {
   const int master_code = test::wait_or_kill(master, 60s);
   const int slave2_code = test::wait_or_kill(slave2, 30s);
   const int op_code = test::wait_or_kill(op, 30s);
-  const std::string mlog = text_of(dir / "master.out"), s2log = text_of(dir / "slave2.out");
+  const std::string mlog = test::text_of(dir / "master.out"), s2log = test::text_of(dir / "slave2.out");
   std::printf("--- master ---\n%s--- restarted slave ---\n%s", mlog.c_str(), s2log.c_str());
   EXPECT_EQ(master_code, 0) << "a master that re-engaged its peer and finished cleanly exits 0";
   EXPECT_EQ(slave2_code, 0);
@@ -217,15 +206,15 @@ TEST(EStop, EveryNodeZeroesItsDeviceFlushesAndExits) {
   bool ran = false;
   for (int i = 0; i < 600 && !ran; ++i) {
     std::this_thread::sleep_for(100ms);
-    ran = lines_of(dir / "run/master.csv") > 2500 && lines_of(dir / "run/slave.csv") > 2500;
+    ran = test::lines_of(dir / "run/master.csv") > 2500 && test::lines_of(dir / "run/slave.csv") > 2500;
   }
-  ASSERT_TRUE(ran) << "the trial never ran: " << text_of(dir / "launch.out");
+  ASSERT_TRUE(ran) << "the trial never ran: " << test::text_of(dir / "launch.out");
 
   const auto t_send = std::chrono::steady_clock::now();
   const auto estop = test::run(test::cat({exe("csc-estop"), kTrial, "--reason", "test"}, sets), 30s, dir / "estop.out");
   const int launch_code = test::wait_or_kill(launch, 30s);
   const double launch_done_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_send).count();
-  const std::string launch_out = text_of(dir / "launch.out");
+  const std::string launch_out = test::text_of(dir / "launch.out");
   std::printf("--- csc-estop ---\n%s--- csc-launch ---\n%s", estop.output.c_str(), launch_out.c_str());
   EXPECT_EQ(estop.exit_code, 0) << "every node acknowledges";
   EXPECT_NE(estop.output.find("3 of 3 nodes acknowledged"), std::string::npos);
@@ -324,7 +313,7 @@ TEST(FaultInjection, LossSpikesDuplicatesReorderingAndNaNsAreDiscardedAndTheTria
   const std::string trial = dir / "faults.yaml";
   {
     std::ofstream f(trial);
-    f << text_of(kTrial) << R"(
+    f << test::text_of(kTrial) << R"(
 links:
   master_to_slave:
     delay:

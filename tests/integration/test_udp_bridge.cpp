@@ -31,18 +31,7 @@ const std::string kBridged = test::source_path("config/ch6_delay_udp_slave.yaml"
 
 std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
 
-std::string text_of(const std::string& path) {
-  std::ifstream f(path);
-  return std::string(std::istreambuf_iterator<char>(f), {});
-}
 
-std::size_t lines_of(const std::string& path) {
-  std::ifstream f(path);
-  std::size_t n = 0;
-  std::string l;
-  while (std::getline(f, l)) ++n;
-  return n;
-}
 
 }  // namespace
 
@@ -76,9 +65,9 @@ TEST(UdpBridgeTrial, ASlaveBehindUdpFollowsTheOfflineSimulationAndItsPlantStopsW
   bool ran = false;
   for (int i = 0; i < 600 && !ran; ++i) {
     std::this_thread::sleep_for(100ms);
-    ran = lines_of(dir / "run/slave.csv") > 6000;
+    ran = test::lines_of(dir / "run/slave.csv") > 6000;
   }
-  ASSERT_TRUE(ran) << "the trial never ran: " << text_of(dir / "slave.out") << text_of(dir / "peer.out");
+  ASSERT_TRUE(ran) << "the trial never ran: " << test::text_of(dir / "slave.out") << test::text_of(dir / "peer.out");
   kill(slave, SIGKILL);
   EXPECT_EQ(test::wait_or_kill(slave, 10s), 128 + SIGKILL);
   std::this_thread::sleep_for(1000ms);  // the peer's watchdog acts meanwhile
@@ -86,8 +75,8 @@ TEST(UdpBridgeTrial, ASlaveBehindUdpFollowsTheOfflineSimulationAndItsPlantStopsW
   EXPECT_EQ(test::wait_or_kill(peer, 10s), 0);
   test::wait_or_kill(master, 30s);  // in their safe state since the slave died: exit 5
   test::wait_or_kill(op, 30s);
-  const std::string plog = text_of(dir / "peer.out");
-  std::printf("--- peer ---\n%s--- slave ---\n%s", plog.c_str(), text_of(dir / "slave.out").c_str());
+  const std::string plog = test::text_of(dir / "peer.out");
+  std::printf("--- peer ---\n%s--- slave ---\n%s", plog.c_str(), test::text_of(dir / "slave.out").c_str());
   guard.expect_none();
 
   // (1) Before the kill the slave follows csc-sim of the unchanged trial: the plant is the

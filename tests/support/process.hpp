@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <string>
 #include <thread>
@@ -118,6 +119,21 @@ inline ProcessResult run(const std::vector<std::string>& argv, std::chrono::seco
   std::ifstream in(output_file);
   r.output.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   return r;
+}
+
+/// The whole text of a file ("" if it cannot be read), e.g. a process's captured output.
+inline std::string text_of(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+/// Lines of a file so far (0 if absent), e.g. rows a running node has recorded.
+inline std::size_t lines_of(const std::string& path) {
+  std::ifstream f(path);
+  std::size_t n = 0;
+  std::string l;
+  while (std::getline(f, l)) ++n;
+  return n;
 }
 
 /// Files in /dev/shm that Fast DDS creates.
