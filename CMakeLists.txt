@@ -43,6 +43,14 @@ find_package(Threads REQUIRED)
 # tests use precompiled headers; gold links the many debug-info executables faster than bfd.
 option(CSC_PRECOMPILED_HEADERS "Precompile the common heavy headers (Eigen, std, GoogleTest)" ON)
 set(CSC_PCH_HEADERS <Eigen/Dense> <algorithm> <cmath> <complex> <functional> <map> <memory> <string> <vector>)
+# Debug info in separate .dwo files (DWARF fission): every executable links most of the static
+# libraries, and with the debug info inside the objects each of the ~65 executables was ~270 MB
+# that the linker copied (18 GB per build, most of the link time). With -gsplit-dwarf the
+# linker only sees skeletons; gdb reads the .dwo files next to the objects in the build tree.
+option(CSC_SPLIT_DWARF "Keep debug info in .dwo files beside the objects (-gsplit-dwarf)" ON)
+if(CSC_SPLIT_DWARF AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND NOT CSC_FUZZ)
+  add_compile_options($<$<CONFIG:RelWithDebInfo,Debug>:-gsplit-dwarf>)
+endif()
 include(CheckLinkerFlag)
 check_linker_flag(CXX -fuse-ld=gold CSC_HAVE_GOLD)
 if(CSC_HAVE_GOLD)
@@ -52,9 +60,17 @@ endif()
 # Warnings for our own code only (generated DDS code is compiled with the defaults).
 set(CSC_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wconversion -Wno-sign-conversion)
 
+# Our headers: src/ in the build tree, <prefix>/include/csc_teleop once installed
+# (cmake/install.cmake), so `#include "design/csc_bilateral.hpp"` works in both.
+include(GNUInstallDirs)
+set(CSC_SRC_INCLUDE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/csc_teleop>)
+
 add_subdirectory(idl)
 add_subdirectory(src)
 add_subdirectory(nodes)
+
+include(cmake/install.cmake)
 
 if(CSC_BUILD_TESTS)
   enable_testing()

@@ -27,9 +27,15 @@ foreach(src ${_tools})
   string(REPLACE "csc_" "csc-" exe ${stem})
   string(REPLACE "_" "-" exe ${exe})
   add_executable(${exe} ${src})
+  list(APPEND _tool_targets ${exe})
   target_include_directories(${exe} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${exe} PRIVATE csc_runtime CLI11::CLI11 yaml-cpp)
   target_compile_options(${exe} PRIVATE ${CSC_WARNINGS})
   target_compile_definitions(${exe} PRIVATE CSC_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/scripts/plot"
                                            CSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+
+# Installed side by side in bin/ (csc-launch starts the nodes from its own directory); the
+# nodes find driver plugins in ../lib/csc_teleop/devices.
+install(TARGETS csc-master csc-slave csc-operator csc-node csc-sim csc-design csc-launch csc-estop ${_tool_targets}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

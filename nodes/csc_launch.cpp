@@ -109,10 +109,19 @@ int main(int argc, char** argv) {
                  "the others are shown from their status");
   app.add_option("--grace", extra_timeout, "seconds beyond duration + ready timeout before nodes are killed")
       ->check(CLI::Range(1.0, 3600.0));
+  std::string json_path;
+  app.add_option("--json", json_path,
+                 "also write the end-of-trial summary as JSON to this file: exit code, every process (nodes, pid, "
+                 "exit code, log), every node's summary and final values");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : csc::runtime::kExitConfig;
+  }
+  // A file that cannot be written is found now, not after the trial.
+  if (!json_path.empty() && !std::ofstream(json_path)) {
+    std::fprintf(stderr, "error: --json %s: cannot write that file\n", json_path.c_str());
+    return csc::runtime::kExitConfig;
   }
   // Validate everything before anything starts or any file is written.
   auto trial = csc::cli::load_or_report(args);
@@ -311,5 +320,25 @@ int main(int argc, char** argv) {
     if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: plotting failed (%s)\n", cmd.c_str());
   }
   if (worst == 0 && g_signal.load()) worst = csc::runtime::kExitInterrupted;
+  if (!json_path.empty()) {
+    using csc::runtime::json_string;
+    std::string procs = "[";
+    for (const auto& c : children) {
+      std::string nodes;
+      for (const auto& n : c.nodes) nodes += (nodes.empty() ? "" : ",") + json_string(n);
+      procs += (procs.size() > 1 ? "," : "") + std::string("{\"name\":") + json_string(c.name) + ",\"nodes\":[" + nodes +
+               "],\"pid\":" + std::to_string(c.pid) + ",\"exit_code\":" + std::to_string(c.exit_code) +
+               ",\"log\":" + json_string(c.log) + "}";
+    }
+    std::string remote = "{";
+    for (const auto& [n, text] : elsewhere) remote += (remote.size() > 1 ? "," : "") + json_string(n) + ":" + json_string(text);
+    const std::map<std::string, std::string> extra{{"exit_code", std::to_string(worst)},
+                                                   {"processes", procs + "]"},
+                                                   {"remote_nodes", remote + "}"},
+                                                   {"interrupted", g_signal.load() ? "true" : "false"}};
+    std::ofstream out(json_path);
+    out << csc::runtime::trial_summary_json(*trial, output, 1.0, extra);
+    if (!out) std::fprintf(stderr, "warning: --json %s: writing failed\n", json_path.c_str());
+  }
   return worst;
 }

@@ -2,6 +2,7 @@
 // a virtual clock, with the same laws, devices and delay injection as csc-launch.
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 
 #include "cli_common.hpp"
 #include "runtime/offline_sim.hpp"
@@ -17,10 +18,17 @@ int main(int argc, char** argv) {
   app.add_option("--output", output, "directory for recordings (default: <output.dir>/sim)");
   app.add_option("--duration", duration, "simulated time, s (default: trial.duration_s)")->check(CLI::Range(0.0, 1e6));
   app.add_flag("!--no-plot", plot, "do not write the PNG of the run (scripts/plot)");
+  std::string json_path;
+  app.add_option("--json", json_path,
+                 "also write the summary as JSON to this file: exit code, periods, faults, every node's final values");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : csc::runtime::kExitConfig;
+  }
+  if (!json_path.empty() && !std::ofstream(json_path)) {
+    std::fprintf(stderr, "error: --json %s: cannot write that file\n", json_path.c_str());
+    return csc::runtime::kExitConfig;
   }
   auto trial = csc::cli::load_or_report(args);
   if (!trial) return csc::runtime::kExitConfig;
@@ -40,7 +48,19 @@ int main(int argc, char** argv) {
       const std::string cmd = std::string("'") + CSC_PLOT_SCRIPT + "' '" + output + "'";
       if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: plotting failed (%s)\n", cmd.c_str());
     }
-    return res.faults.empty() ? 0 : csc::runtime::kExitSafeStop;
+    const int code = res.faults.empty() ? 0 : csc::runtime::kExitSafeStop;
+    if (!json_path.empty()) {
+      std::string faults = "[";
+      for (const auto& f : res.faults) faults += (faults.size() > 1 ? "," : "") + csc::runtime::json_string(f);
+      char timing[160];
+      std::snprintf(timing, sizeof timing, "{\"periods\":%llu,\"simulated_s\":%.9g,\"wall_s\":%.6g}",
+                    static_cast<unsigned long long>(res.ticks), res.simulated_s, res.wall_s);
+      std::ofstream out(json_path);
+      out << csc::runtime::trial_summary_json(*trial, output, 1.0,
+                                              {{"exit_code", std::to_string(code)}, {"faults", faults + "]"}, {"simulation", timing}});
+      if (!out) std::fprintf(stderr, "warning: --json %s: writing failed\n", json_path.c_str());
+    }
+    return code;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return csc::runtime::kExitInternal;

@@ -7,7 +7,8 @@ target_include_directories(csc_test_deps INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(csc_test_deps INTERFACE
   CSC_REFERENCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/reference"
   CSC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  CSC_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  CSC_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  CSC_DEVICE_PLUGIN_RELDIR="${CSC_DEVICE_PLUGIN_RELDIR}")
 # One precompiled header for every test executable (they all compile with csc_test_deps' flags
 # only, so one PCH fits all): built once here, reused by each test (csc_test_pch()).
 if(CSC_PRECOMPILED_HEADERS)

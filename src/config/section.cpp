@@ -250,6 +250,41 @@ std::vector<double> Section::numbers(const std::string& key, const NumberSpec& s
   return out;
 }
 
+std::vector<std::vector<double>> Section::rows(const std::string& key, std::size_t columns, const RowsSpec& spec,
+                                               bool required) const {
+  record(key, {std::string("list of ") + spec.row_form, spec.unit, spec.constraint, required ? "" : "[]", spec.doc});
+  const Value::Entry* e = entry(key);
+  std::vector<std::vector<double>> out;
+  if (!e || e->value.is_null()) {
+    if (required) fail(key, std::string("missing; expected a list of ") + spec.row_form + (columns == 2 ? " pairs" : " rows"));
+    return out;
+  }
+  const Value& v = e->value;
+  if (!v.is_sequence() || (required && v.items.empty()))
+    throw ConfigError(v.mark, key_path(key),
+                      std::string(required ? "expected a non-empty list of " : "expected a list of ") + spec.row_form +
+                          (columns == 2 ? " pairs" : " rows") + ", got " + show(v));
+  for (std::size_t i = 0; i < v.items.size(); ++i) {
+    const Value& item = v.items[i];
+    std::vector<double> row(columns);
+    bool good = item.is_sequence() && item.items.size() == columns;
+    for (std::size_t k = 0; good && k < columns; ++k)
+      good = item.items[k].is_scalar() && !item.items[k].quoted && parse_finite_number(item.items[k].scalar, row[k]);
+    if (!good)
+      throw ConfigError(item.mark, key_path(key) + "[" + std::to_string(i) + "]",
+                        std::string(columns == 2 ? "expected a pair " : "expected a row ") + spec.row_form +
+                            " of finite numbers");
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
+void Section::fail_row(const std::string& key, std::size_t row, const std::string& problem) const {
+  const Value::Entry* e = entry(key);
+  if (!e || !e->value.is_sequence() || row >= e->value.items.size()) fail(key, problem);
+  throw ConfigError(e->value.items[row].mark, key_path(key) + "[" + std::to_string(row) + "]", problem);
+}
+
 std::vector<std::string> Section::texts(const std::string& key, const KeySpec& spec) const {
   record(key, {"list of strings", "", "", "", spec.doc});
   const auto& e = require(key, "a list of strings");

@@ -31,6 +31,14 @@ struct KeySpec {
   const char* doc = "";
 };
 
+/// Documentation of a list of rows of numbers, e.g. `[[t_s, x_m], ...]`.
+struct RowsSpec {
+  const char* row_form = "";    ///< how one row is written, e.g. "[t_s, x_m]"
+  const char* unit = "";        ///< units of the columns, e.g. "s, m"
+  const char* constraint = "";  ///< rules the caller checks (with fail_row), for the reference
+  const char* doc = "";
+};
+
 /// One key as the schema records it.
 struct SchemaEntry {
   std::string type;     ///< "number", "integer", "bool", "string", "list of numbers", "map"
@@ -76,6 +84,18 @@ class Section {
   std::string choice(const std::string& key, const std::vector<std::string>& choices, const KeySpec& spec) const;
   std::string choice_or(const std::string& key, const std::string& fallback,
                         const std::vector<std::string>& choices, const KeySpec& spec) const;
+  /// Type names generic readers (templates shared with the device plugin SDK) spell.
+  using number_spec = NumberSpec;
+  using key_spec = KeySpec;
+  using rows_spec = RowsSpec;
+
+  /// A list of rows of `columns` finite numbers each (`[[a, b], [c, d]]`). Absent or null:
+  /// empty when `required` is false, an error otherwise. Range rules between rows (increasing
+  /// times, …) are the caller's, reported with `fail_row`.
+  std::vector<std::vector<double>> rows(const std::string& key, std::size_t columns, const RowsSpec& spec,
+                                        bool required) const;
+  /// Throws at row `row` of the list `key` (its own line), path `key[row]`.
+  [[noreturn]] void fail_row(const std::string& key, std::size_t row, const std::string& problem) const;
   /// A list of numbers (a scalar is accepted as a list of one when `allow_scalar`).
   std::vector<double> numbers(const std::string& key, const NumberSpec& spec, std::size_t min_count = 1,
                               std::size_t max_count = 64, bool allow_scalar = false) const;

@@ -4,7 +4,7 @@
 file(GLOB _architectures CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/architectures/*.cpp)
 add_library(csc_control STATIC csc_bilateral_law.cpp closed_loop.cpp loop_analysis.cpp
   architecture.cpp csc_bilateral_arch.cpp operator_law.cpp ${_architectures})
-target_include_directories(csc_control PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(csc_control PUBLIC ${CSC_SRC_INCLUDE})
 target_link_libraries(csc_control PUBLIC Eigen3::Eigen csc_config csc_design)
 target_compile_options(csc_control PRIVATE ${CSC_WARNINGS})
 if(CSC_PRECOMPILED_HEADERS)

@@ -11,6 +11,7 @@
 
 #include <stdexcept>
 
+#include "device/plugin_device.hpp"
 #include "device/sim_devices.hpp"
 #include "device/udp_bridge.hpp"
 
@@ -95,6 +96,9 @@ void register_builtin_devices(DeviceRegistry& r) {
   r.add("udp_bridge", make_udp_bridge,
         "a device behind UDP packets of doubles (QUARC/Simulink stream blocks, a script, csc-udp-peer); timeouts and "
         "sequence checks");
+  r.add("plugin", make_plugin_device,
+        "a driver loaded at run time from a shared library (C ABI csc_teleop/device_plugin.h): `plugin: NAME` or a "
+        "path");
 }
 
 }  // namespace csc::device

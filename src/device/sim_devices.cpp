@@ -41,35 +41,11 @@ DeviceInfo make_info(const char* type, CommandUnit unit, double limit, bool forc
 
 model::Environment read_environment(const config::Section& cfg, const char* k_unit, const char* b_unit,
                                     const char* x_unit) {
-  auto env = cfg.optional_section(
-      "environment", {"virtual environment acting on the plant as an opposing input, F_e(x, x'); absent: none"});
-  if (!env) return {};
-  const std::string type =
-      env->choice("type", {"spring_damper", "wall"},
-                  {"spring_damper: F_e = k_e x + b_e x' everywhere (the thesis environment); wall: F_e = k_e (x - "
-                   "x_wall) + b_e x' only while x > x_wall (model mismatch for Eq 6.26)"});
-  const double k_e = env->number("k_e", num(k_unit, 0, kInf, false, "environment stiffness"));
-  const double b_e = env->number_or("b_e", 0.0, num(b_unit, 0, kInf, false, "environment damping"));
-  if (type == "wall") {
-    const double x_wall = env->number_or("x_wall", 0.0, num(x_unit, -kInf, kInf, false, "wall position"));
-    return model::Wall{k_e, b_e, x_wall};
-  }
-  return model::SpringDamper{k_e, b_e};
+  return keys::read_environment(cfg, k_unit, b_unit, x_unit);
 }
 
 std::int64_t read_step_ns(const config::Section& cfg, const DeviceContext& ctx) {
-  const double fallback = static_cast<double>(ctx.period_ns) * 1e-9;
-  if (!cfg.has("step_s") && ctx.period_ns <= 0)
-    cfg.fail("step_s", "missing, and the loop period (" + std::to_string(ctx.period_ns) +
-                           " ns) cannot serve as the default; give step_s");
-  const double step_s = cfg.number_or(
-      "step_s", fallback,
-      num("s", 0, 1, true,
-          "integration step and sample period of the simulated device; the physics advance in steps of this size "
-          "inside read() (default: the loop period)"));
-  const auto ns = static_cast<std::int64_t>(std::llround(step_s * 1e9));
-  if (ns < 1) cfg.fail("step_s", "is below 1 ns");
-  return ns;
+  return keys::read_step_ns(cfg, ctx.period_ns);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -203,24 +179,7 @@ void QubeServo2Sim::measure(DeviceState& out) const noexcept {
 }
 
 std::unique_ptr<Device> make_qube_servo2_sim(const config::Section& cfg, const DeviceContext& ctx) {
-  model::QubeServo2Params p;
-  if (auto a = cfg.optional_section("actual", {"ACTUAL plant parameters simulated (the design uses the nominal "
-                                               "a2 = -6.67, b = 149.34 of Eq 5.25/12.32); absent: nominal"})) {
-    p.a2 = a->number_or("a2", model::kQubeServo2Nominal.a2, num("1/s", -kInf, kInf, false, "theta'' = a2 theta' + b (V - V_e)"));
-    p.b = a->number_or("b", model::kQubeServo2Nominal.b, num("rad/s²/V", 0, kInf, true, "theta'' = a2 theta' + b (V - V_e)"));
-  }
-  p.voltage_limit_V = cfg.number_or(
-      "voltage_limit_V", 10.0,
-      num("V", 0, 15, true,
-          "motor voltage saturation; Qube-Servo 2 amplifier: ±10 V recommended (QUARC courseware), ±15 V maximum"));
-  p.encoder_counts_per_rev = cfg.integer_or(
-      "encoder_counts_per_rev", 2048,
-      num("counts/rev", 1, 1e9, false, "encoder resolution; Qube-Servo 2: 512 lines in quadrature = 2048"));
-  p.velocity_filter_rad_s = cfg.number_or(
-      "velocity_filter_rad_s", 30.0,
-      num("rad/s", 0, 1e6, true, "cut-off ω_c of the velocity derivative filter ω_c s/(s + ω_c) (Sec 5.4: 30)"));
-  p.initial_rad = cfg.number_or("initial_rad", 0.0, num("rad", -kInf, kInf, false, "disk angle at start"));
-  p.environment = read_environment(cfg, "V/rad", "V·s/rad", "rad");
+  const model::QubeServo2Params p = keys::read_qube_servo2(cfg);
   const std::int64_t step = read_step_ns(cfg, ctx);
   return std::make_unique<QubeServo2Sim>(p, step);
 }
@@ -258,122 +217,10 @@ void OmniSim::measure(DeviceState& out) const noexcept {
   out.ok = std::isfinite(out.position[0]) && std::isfinite(out.velocity[0]);
 }
 
-namespace {
-
-std::pair<double, double> read_interval(const config::Section& cfg, const char* key, std::pair<double, double> fallback,
-                                        const char* doc) {
-  if (!cfg.has(key)) return fallback;
-  const auto v = cfg.numbers(key, num("m", -kInf, kInf, false, doc), 2, 2);
-  if (!(v[1] > v[0])) cfg.fail(key, "expected [low, high] with high > low");
-  return {v[0], v[1]};
-}
-
-std::vector<std::array<double, 2>> read_steps(const config::Section& s) {
-  s.document("steps", {"list of [t_s, x_m]", "s, m", "times >= 0, strictly increasing", "",
-                       "piecewise-constant intent: x = x_k from t_k on (x_0 before t_0)"});
-  const config::Value* v = s.raw("steps");
-  const std::string path = s.key_path("steps");
-  if (v == nullptr || v->is_null()) s.fail("steps", "missing; expected a list of [t_s, x_m] pairs");
-  if (!v->is_sequence() || v->items.empty()) s.fail("steps", "expected a non-empty list of [t_s, x_m] pairs");
-  std::vector<std::array<double, 2>> out;
-  for (std::size_t i = 0; i < v->items.size(); ++i) {
-    const config::Value& item = v->items[i];
-    const std::string ip = path + "[" + std::to_string(i) + "]";
-    std::array<double, 2> tx{};
-    bool good = item.is_sequence() && item.items.size() == 2;
-    for (std::size_t k = 0; good && k < 2; ++k)
-      good = item.items[k].is_scalar() && !item.items[k].quoted && config::parse_finite_number(item.items[k].scalar, tx[k]);
-    if (!good) throw config::ConfigError(item.mark, ip, "expected a pair [t_s, x_m] of finite numbers");
-    if (tx[0] < 0) throw config::ConfigError(item.mark, ip, "time must be >= 0 s");
-    if (!out.empty() && !(tx[0] > out.back()[0]))
-      throw config::ConfigError(item.mark, ip, "times must increase strictly");
-    out.push_back(tx);
-  }
-  return out;
-}
-
-// [[from_s, to_s], ...]: disjoint intervals in increasing order; absent: none.
-std::vector<std::array<double, 2>> read_time_intervals(const config::Section& s, const char* key, const char* doc) {
-  std::vector<std::array<double, 2>> out;
-  s.document(key, {"list of [from_s, to_s]", "s", "0 <= from_s < to_s, increasing, disjoint", "[]", doc});
-  if (!s.has(key)) return out;
-  const config::Value* v = s.raw(key);
-  const std::string path = s.key_path(key);
-  if (!v->is_sequence()) s.fail(key, "expected a list of [from_s, to_s] pairs");
-  for (std::size_t i = 0; i < v->items.size(); ++i) {
-    const config::Value& item = v->items[i];
-    const std::string ip = path + "[" + std::to_string(i) + "]";
-    std::array<double, 2> iv{};
-    bool good = item.is_sequence() && item.items.size() == 2;
-    for (std::size_t k = 0; good && k < 2; ++k)
-      good = item.items[k].is_scalar() && !item.items[k].quoted && config::parse_finite_number(item.items[k].scalar, iv[k]);
-    if (!good) throw config::ConfigError(item.mark, ip, "expected a pair [from_s, to_s] of finite numbers");
-    if (iv[0] < 0 || !(iv[1] > iv[0])) throw config::ConfigError(item.mark, ip, "expected 0 <= from_s < to_s");
-    if (!out.empty() && !(iv[0] >= out.back()[1]))
-      throw config::ConfigError(item.mark, ip, "intervals must not overlap and must be in increasing order");
-    out.push_back(iv);
-  }
-  return out;
-}
-
-model::Intent read_intent(const config::Section& cfg, double lo, double hi) {
-  const double center = 0.5 * (lo + hi);
-  auto s = cfg.optional_section("intent", {"where the operator's hand wants the stylus, x_i(t) (m), clamped to "
-                                           "`range`; absent: hold at the centre of the range"});
-  if (!s) return model::Intent::hold(center).clamp_to(lo, hi);
-  const std::string type = s->choice("type", {"hold", "ramp", "steps", "sine"}, {"intent trajectory"});
-  model::Intent intent = model::Intent::hold(center);
-  if (type == "hold") {
-    intent = model::Intent::hold(s->number("x_m", num("m", -kInf, kInf, false, "held position")));
-  } else if (type == "ramp") {
-    const double from = s->number("from_m", num("m", -kInf, kInf, false, "ramp start position"));
-    const double to = s->number("to_m", num("m", -kInf, kInf, false, "ramp end position"));
-    const double start = s->number_or("start_s", 0.0, num("s", 0, kInf, false, "ramp start time"));
-    const double dur = s->number("duration_s", num("s", 0, kInf, true, "ramp duration"));
-    intent = model::Intent::ramp(from, to, start, dur);
-  } else if (type == "steps") {
-    intent = model::Intent::steps(read_steps(*s));
-  } else {
-    const double c = s->number_or("center_m", center, num("m", -kInf, kInf, false, "sine centre (default: range centre)"));
-    const double a = s->number("amplitude_m", num("m", 0, kInf, false, "sine amplitude"));
-    const double f = s->number("frequency_Hz", num("Hz", 0, 1000, true, "sine frequency"));
-    const double ph = s->number_or("phase_rad", 0.0, num("rad", -kInf, kInf, false, "sine phase at t = 0"));
-    intent = model::Intent::sine(c, a, f, ph);
-  }
-  return intent.clamp_to(lo, hi);
-}
-
-}  // namespace
-
 std::unique_ptr<Device> make_omni_sim(const config::Section& cfg, const DeviceContext& ctx) {
-  OmniSim::Params p;
-  p.hand.mass_kg = cfg.number_or(
-      "mass_kg", 0.1, num("kg", 0, 10, true, "device + hand effective mass (Touch apparent tip mass ≈ 45 g + hand)"));
-  p.hand.hand_stiffness_N_m = cfg.number_or(
-      "hand_stiffness_N_m", 300.0, num("N/m", 0, 1e5, false, "hand impedance stiffness k_h (pen grip: 50-800 N/m)"));
-  p.hand.hand_damping_N_s_m = cfg.number_or(
-      "hand_damping_N_s_m", 5.0, num("N·s/m", 0, 1e4, false, "hand impedance damping b_h (pen grip: 1-10 N·s/m)"));
-  p.hand.force_limit_N = cfg.number_or(
-      "force_limit_N", 3.3, num("N", 0, 100, true, "saturation of the rendered force (Touch peak force 3.3 N)"));
-  const auto [lo, hi] = read_interval(cfg, "range", {0.1, 0.2},
-                                      "[low, high] the intent is clamped to (Sec 3.4/6.3: x_op in [0.1, 0.2] m)");
-  const double half = std::max(0.08, 0.5 * (hi - lo));
-  const auto [xmin, xmax] = read_interval(
-      cfg, "workspace", {0.5 * (lo + hi) - half, 0.5 * (lo + hi) + half},
-      "[x_min, x_max] hard stops of the device position (default: range centre ± max(0.08, half the range); the "
-      "Touch workspace is 160 mm wide)");
-  if (lo < xmin || hi > xmax) cfg.fail("range", "must lie within the workspace [x_min, x_max]");
-  p.hand.x_min_m = xmin;
-  p.hand.x_max_m = xmax;
-  model::Intent intent = read_intent(cfg, lo, hi);
-  p.initial_m = cfg.number_or("initial_m", intent.position(0.0),
-                              num("m", xmin, xmax, false, "device position at start (default: the intent at t = 0)"));
-  p.button_pressed = cfg.boolean_or("button_pressed", true, {"state of the stylus (deadman) button"});
-  p.button_released = read_time_intervals(cfg, "button_released",
-                                          "[[from_s, to_s], ...] in which the operator lets go of the deadman button");
-  p.clutch_held = read_time_intervals(cfg, "clutch_held", "[[from_s, to_s], ...] in which the operator holds the clutch button");
+  keys::OmniKeys k = keys::read_omni(cfg);
   const std::int64_t step = read_step_ns(cfg, ctx);
-  return std::make_unique<OmniSim>(p, std::move(intent), step);
+  return std::make_unique<OmniSim>(k.params, std::move(k.intent), step);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -34,6 +34,7 @@
 
 #include "config/section.hpp"
 #include "device/registry.hpp"
+#include "device/sim_params.hpp"
 #include "device/simulated.hpp"
 #include "model/environment.hpp"
 #include "model/linear_joint.hpp"
@@ -86,14 +87,7 @@ class QubeServo2Sim final : public SimulatedDevice {
 
 class OmniSim final : public SimulatedDevice {
  public:
-  struct Params {
-    model::OmniHandParams hand{};
-    double initial_m = 0.15;
-    bool button_pressed = true;
-    /// Intervals [from, to) of plant time (s since start) in which the deadman button is let
-    /// go / the clutch is held (scripted operator, for tests and rehearsals).
-    std::vector<std::array<double, 2>> button_released, clutch_held;
-  };
+  using Params = keys::OmniParams;
   OmniSim(const Params& p, model::Intent intent, std::int64_t step_ns);
   const model::OmniHand& hand() const noexcept { return hand_; }
 

@@ -3,6 +3,6 @@
 # Every .cpp here is part of the library.
 file(GLOB _model_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(csc_model STATIC ${_model_sources})
-target_include_directories(csc_model PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(csc_model PUBLIC ${CSC_SRC_INCLUDE})
 target_link_libraries(csc_model PUBLIC Eigen3::Eigen)
 target_compile_options(csc_model PRIVATE ${CSC_WARNINGS})

@@ -306,11 +306,19 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
           g->number_or("hold_s", 0.1, {"s", 0, 60, false, "outside the band this long: safe state"}) * 1e9));
     }
   }
-  if (t->report.truly_unstable && !t->allow_unstable)
-    throw config::ConfigError(design.mark(), "design",
-                              "the Taylor model is stable but the true delayed loop is unstable at the configured "
-                              "delays (spectral abscissa " + g17(t->report.spectral_abscissa) +
-                                  " 1/s); set safety.allow_unstable_design: true to run it anyway");
+  // The true delayed loop is what the hardware sees: unstable there, the trial is refused
+  // whatever the Taylor model says (stable Taylor model: the design assumption is wrong;
+  // unstable Taylor model too: the design itself is).
+  if ((t->report.truly_unstable || t->report.delayed_verdict == "unstable") && !t->allow_unstable)
+    throw config::ConfigError(
+        design.mark(), "design",
+        std::string(t->report.truly_unstable ? "the Taylor model is stable but the true delayed loop is unstable"
+                                             : "the true delayed loop is unstable (Taylor model: " +
+                                                   (t->report.taylor_verdict.empty() ? std::string("not analysed")
+                                                                                     : t->report.taylor_verdict) +
+                                                   ")") +
+            " at the configured delays (spectral abscissa " + g17(t->report.spectral_abscissa) +
+            " 1/s); set safety.allow_unstable_design: true to run it anyway");
 
   // network:, runtime:, output:
   SecuritySource security_source;

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "config/section.hpp"
 #include "runtime/recording.hpp"
 
 namespace csc::runtime {
@@ -106,6 +107,139 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
     out += "\n";
   }
   return out;
+}
+
+}  // namespace csc::runtime
+
+namespace csc::runtime {
+
+std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (ch == '"') o += "\\\"";
+    else if (ch == '\\') o += "\\\\";
+    else if (ch == '\n') o += "\\n";
+    else if (ch == '\t') o += "\\t";
+    else if (c < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      o += b;
+    } else {
+      o += ch;
+    }
+  }
+  return o + "\"";
+}
+
+namespace {
+
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[48];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+// -?(0|[1-9][0-9]*): written as is (JSON has no leading '+' or zeros).
+bool is_json_integer(const std::string& s) {
+  std::size_t i = s.size() > 0 && s[0] == '-' ? 1 : 0;
+  if (i >= s.size()) return false;
+  if (s[i] == '0') return i + 1 == s.size();
+  for (; i < s.size(); ++i)
+    if (s[i] < '0' || s[i] > '9') return false;
+  return true;
+}
+
+// A YAML scalar as the JSON value a script expects: numbers and booleans unquoted.
+std::string json_scalar(const YAML::Node& n) {
+  const std::string& s = n.Scalar();
+  if (n.Tag() == "!") return json_string(s);  // quoted in the file: a string
+  if (s == "true" || s == "false") return s;
+  if (s == "~" || s == "null" || s.empty()) return "null";
+  if (s == ".nan" || s == ".NaN" || s == ".inf" || s == "-.inf" || s == ".Inf" || s == "-.Inf") return "null";
+  double v = 0;
+  if (config::parse_finite_number(s, v)) return is_json_integer(s) ? s : json_number(v);  // uint64 counters exact
+  return json_string(s);
+}
+
+std::string to_json(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Scalar: return json_scalar(n);
+    case YAML::NodeType::Sequence: {
+      std::string o = "[";
+      bool first = true;
+      for (const auto& i : n) {
+        o += (first ? "" : ",") + to_json(i);
+        first = false;
+      }
+      return o + "]";
+    }
+    case YAML::NodeType::Map: {
+      std::string o = "{";
+      bool first = true;
+      for (const auto& kv : n) {
+        o += (first ? "" : ",") + json_string(kv.first.as<std::string>()) + ":" + to_json(kv.second);
+        first = false;
+      }
+      return o + "}";
+    }
+    default: return "null";
+  }
+}
+
+}  // namespace
+
+std::string trial_summary_json(const Trial& trial, const std::string& dir, double window_s,
+                               const std::map<std::string, std::string>& extra) {
+  std::string o = "{";
+  o += "\"trial\":" + json_string(trial.id);
+  o += ",\"architecture\":" + json_string(trial.arch->name());
+  o += ",\"fingerprint\":" + json_string(fingerprint_hex(trial.fingerprint));
+  o += ",\"output_dir\":" + json_string(dir);
+  o += ",\"window_s\":" + json_number(window_s);
+  for (const auto& [k, v] : extra) o += "," + json_string(k) + ":" + v;
+  o += ",\"nodes\":{";
+  const char* headline[] = {"x_op", "F_m", "x_m1", "s_m", "F_r", "x_s1", "s_s", "F_e"};
+  bool first_node = true;
+  for (const auto& n : trial.nodes) {
+    o += (first_node ? "" : ",") + json_string(n.name) + ":{";
+    first_node = false;
+    const std::string summary = dir + "/" + n.name + ".summary.yaml";
+    std::string s = "null";
+    if (std::filesystem::exists(summary)) {
+      try {
+        s = to_json(YAML::LoadFile(summary));
+      } catch (const std::exception& e) {
+        s = "{\"unreadable\":" + json_string(e.what()) + "}";
+      }
+    }
+    o += "\"summary\":" + s + ",\"final\":";
+    const std::string csv = dir + "/" + n.name + ".csv";
+    if (!std::filesystem::exists(csv)) {
+      o += "null}";
+      continue;
+    }
+    std::string f = "{";
+    try {
+      const Recording r = read_recording(csv);
+      bool first = true;
+      auto add = [&](const std::string& name) {
+        f += (first ? "" : ",") + json_string(name) + ":" + json_number(r.final_mean(name, window_s));
+        first = false;
+      };
+      for (const char* h : headline) {
+        if (r.column(h) >= 0) add(h);
+        for (int j = 1; r.column(std::string(h) + "_j" + std::to_string(j)) >= 0; ++j)
+          add(std::string(h) + "_j" + std::to_string(j));
+      }
+      f += "}";
+    } catch (const std::exception& e) {
+      f = "{\"unreadable\":" + json_string(e.what()) + "}";
+    }
+    o += f + "}";
+  }
+  return o + "}}\n";
 }
 
 }  // namespace csc::runtime

@@ -1,4 +1,4 @@
-// csc-teleop — the summary table printed at the end of csc-launch and csc-sim.
+// csc-teleop — the summary printed at the end of csc-launch and csc-sim (a table, or JSON).
 #pragma once
 
 #include <map>
@@ -14,5 +14,15 @@ namespace csc::runtime {
 /// `elsewhere` ran on another machine: their row is that text (e.g. their last status).
 std::string format_trial_summary(const Trial& trial, const std::string& dir, double window_s = 1.0,
                                  const std::map<std::string, std::string>& elsewhere = {});
+
+/// The same for scripts, as one JSON object: {"trial", "architecture", "fingerprint",
+/// "output_dir", "nodes": {name: {"summary": <its *.summary.yaml as JSON, null if missing>,
+/// "final": {signal: mean over the last window_s, …}}}}. Numbers stay numbers, `.nan`/`.inf`
+/// become null; `extra` members (already JSON) are added at the top level.
+std::string trial_summary_json(const Trial& trial, const std::string& dir, double window_s = 1.0,
+                               const std::map<std::string, std::string>& extra = {});
+
+/// JSON string literal of `s` (quotes, backslashes and control characters escaped).
+std::string json_string(const std::string& s);
 
 }  // namespace csc::runtime

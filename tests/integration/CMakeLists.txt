@@ -40,3 +40,12 @@ csc_test_pch(test_dds_security)
 add_dependencies(test_dds_security csc-launch csc-master csc-slave csc-operator csc-sim)
 gtest_discover_tests(test_dds_security DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
+
+# The installed package, used from outside the build (find_package, pkg-config, a driver).
+add_executable(test_install test_install.cpp)
+target_link_libraries(test_install PRIVATE csc_test_deps)
+target_compile_definitions(test_install PRIVATE CSC_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}")
+csc_test_pch(test_install)
+add_dependencies(test_install csc-sim csc-launch csc-node csc_device_omni_sim csc_device_qube_servo2_sim)
+gtest_discover_tests(test_install DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 900)

@@ -56,8 +56,9 @@ TEST(DdsTrial, ThreeProcessesOverFastDdsMatchTheOfflineSimulation) {
   for (const auto& i : test::RtpsPacketCounter::other_interfaces())
     elsewhere.push_back(std::make_unique<test::RtpsPacketCounter>(i, iso.domain));
 
-  const auto launch = test::run(test::cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live"}, sets), 150s,
-                                dir / "launch.out");
+  const auto launch = test::run(
+      test::cat({exe("csc-launch"), kTrial, "--output", dir / "dds", "--no-live", "--json", dir / "launch.json"}, sets), 150s,
+      dir / "launch.out");
   std::printf("%s\n", launch.output.c_str());
   ASSERT_FALSE(launch.timed_out);
   ASSERT_EQ(launch.exit_code, 0) << launch.output;
@@ -74,8 +75,34 @@ TEST(DdsTrial, ThreeProcessesOverFastDdsMatchTheOfflineSimulation) {
   for (const auto& c : elsewhere) std::printf(", %s %llu", c->interface_name().c_str(), static_cast<unsigned long long>(c->count()));
   std::printf("\n");
 
-  const auto sim = test::run(test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot"}, sets), 60s, dir / "sim.out");
+  const auto sim = test::run(
+      test::cat({exe("csc-sim"), kTrial, "--output", dir / "sim", "--no-plot", "--json", dir / "sim.json"}, sets), 60s,
+      dir / "sim.out");
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
+
+  // Machine-readable summaries: valid JSON (Python's parser, another implementation), the
+  // same numbers as the YAML summaries and the recordings.
+  for (const char* j : {"launch.json", "sim.json"}) {
+    const auto v = test::run({"/usr/bin/python3", "-m", "json.tool", dir / j}, 30s, dir / (std::string(j) + ".check"));
+    EXPECT_EQ(v.exit_code, 0) << j << ": " << v.output;
+  }
+  {
+    const YAML::Node lj = YAML::LoadFile(dir / "launch.json");
+    EXPECT_EQ(lj["exit_code"].as<int>(), 0);
+    EXPECT_EQ(lj["trial"].as<std::string>(), "ch6_omni");
+    ASSERT_EQ(lj["processes"].size(), 3u);
+    for (const auto& p : lj["processes"]) EXPECT_EQ(p["exit_code"].as<int>(), 0) << p["name"].as<std::string>();
+    const YAML::Node ss = YAML::LoadFile(dir / "dds/slave.summary.yaml");
+    EXPECT_EQ(lj["nodes"]["slave"]["summary"]["loop"]["ticks"].as<std::string>(), ss["loop"]["ticks"].as<std::string>());
+    EXPECT_NEAR(lj["nodes"]["slave"]["final"]["x_s1"].as<double>(),
+                runtime::read_recording(dir / "dds/slave.csv").final_mean("x_s1", 1.0), 1e-12);
+    const YAML::Node sj = YAML::LoadFile(dir / "sim.json");
+    EXPECT_EQ(sj["exit_code"].as<int>(), 0);
+    EXPECT_EQ(sj["faults"].size(), 0u);
+    EXPECT_EQ(sj["simulation"]["periods"].as<long>(), 12000);
+    EXPECT_NEAR(sj["nodes"]["slave"]["final"]["x_s1"].as<double>(),
+                runtime::read_recording(dir / "sim/slave.csv").final_mean("x_s1", 1.0), 1e-12);
+  }
 
   // (a) x_s1 within 2 % of its final value of the offline simulation, along the whole run.
   const auto dds_slave = runtime::read_recording(dir / "dds/slave.csv");

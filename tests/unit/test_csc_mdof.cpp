@@ -330,6 +330,15 @@ TEST(CscMdofLmi, ATrialWithAnInfeasibleLmiIsRefusedUnlessReportOnly) {
   // lmi: report runs the design check and warns (the loop itself is analysed as usual).
   std::vector<std::string> report = infeasible;
   report.push_back("design.lmi=report");
+  // This design's true delayed loop is unstable too, so the loader refuses it on that ground
+  // unless the file asks to run it anyway.
+  try {
+    runtime::load_trial(test::source_path(kScenario), report);
+    ADD_FAILURE() << "a design whose true delayed loop is unstable was accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("the true delayed loop is unstable"), std::string::npos) << e.what();
+  }
+  report.push_back("safety.allow_unstable_design=true");
   auto t = runtime::load_trial(test::source_path(kScenario), report);
   bool warned = false;
   for (const auto& w : t->report.warnings) warned = warned || w.find("Theorem 8.3") != std::string::npos;

@@ -442,10 +442,22 @@ TEST(CscNonlinearReport, AnAggressiveDesignHasAFiniteDelayMarginAndIsUnstableBey
   EXPECT_GT(f, 1.0);
   auto below = runtime::load_trial(test::source_path("config/ch7_nodelay.yaml"), with_delay(0.9 * f * T0));
   EXPECT_EQ(below->report.delayed_verdict, "stable");
-  auto above = runtime::load_trial(test::source_path("config/ch7_nodelay.yaml"), with_delay(1.1 * f * T0));
+  // Beyond the margin the true delayed loop is unstable: the trial is refused (exit 2 in every
+  // tool), at the design section, unless the file asks for it (simulation studies).
+  try {
+    runtime::load_trial(test::source_path("config/ch7_nodelay.yaml"), with_delay(1.1 * f * T0));
+    ADD_FAILURE() << "an unstable design was accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.key(), "design");
+    EXPECT_NE(e.problem().find("the true delayed loop is unstable (Taylor model: unstable)"), std::string::npos)
+        << e.what();
+  }
+  auto o = with_delay(1.1 * f * T0);
+  o.push_back("safety.allow_unstable_design=true");
+  auto above = runtime::load_trial(test::source_path("config/ch7_nodelay.yaml"), o);
   EXPECT_EQ(above->report.delayed_verdict, "unstable");
-  // Here the Taylor model sees the instability too (so the trial is not refused as "truly
-  // unstable"); a scan of this design family (T, p, q, r_m on a grid, designed and analysed
+  // Here the Taylor model sees the instability too (not the "truly unstable" case of a stable
+  // Taylor model); a scan of this design family (T, p, q, r_m on a grid, designed and analysed
   // delays) found no Taylor-stable but truly unstable case.
   EXPECT_EQ(above->report.taylor_verdict, "unstable");
   EXPECT_FALSE(above->report.truly_unstable);

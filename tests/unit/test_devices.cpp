@@ -15,6 +15,7 @@
 #include "config/value.hpp"
 #include "device/registry.hpp"
 #include "device/sim_devices.hpp"
+#include "support/device_yaml.hpp"
 #include "model/linear_joint.hpp"
 
 using namespace csc;
@@ -24,30 +25,9 @@ namespace {
 
 constexpr std::int64_t kMs = 1'000'000;
 
-config::ConfigError expect_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const config::ConfigError& e) {
-    return e;
-  }
-  ADD_FAILURE() << "no ConfigError thrown";
-  return config::ConfigError(config::Mark{}, "", "");
-}
-
-// Owns the parsed document (sections point into it).
-struct Made {
-  config::Value doc;
-  std::unique_ptr<Device> dev;
-};
-
-Made make(const std::string& yaml, const DeviceContext& ctx = {}, bool check_keys = true) {
-  Made m;
-  m.doc = config::parse_text(yaml, "dev.yaml");
-  config::Section root(m.doc, "", nullptr);
-  m.dev = DeviceRegistry::global().create(root.section("device"), ctx);
-  if (check_keys) config::check_unknown_keys(m.doc);
-  return m;
-}
+using test::expect_config_error;
+using test::make_device;
+using Made = test::MadeDevice;
 
 template <class T>
 T& as(Made& m) {
@@ -77,14 +57,14 @@ TEST(Registry, BuiltinsAreRegisteredOnce) {
 }
 
 TEST(Registry, UnknownTypeNamesTheKeyItsLineAndTheKnownTypes) {
-  auto e = expect_error([] { make("trial: 1\ndevice:\n  type: qube_servo3\n  step_s: 0.001\n"); });
+  auto e = expect_config_error([] { make_device("trial: 1\ndevice:\n  type: qube_servo3\n  step_s: 0.001\n"); });
   EXPECT_EQ(e.key(), "device.type");
   EXPECT_EQ(e.mark().line, 3);
   EXPECT_EQ(e.mark().source, "dev.yaml");
   EXPECT_NE(e.problem().find("qube_servo3"), std::string::npos) << e.what();
   for (const char* t : {"constant_force", "linear_joint_sim", "omni_sim", "qube_servo2_sim"})
     EXPECT_NE(e.problem().find(t), std::string::npos) << e.what();
-  auto m = expect_error([] { make("device:\n  step_s: 0.001\n"); });
+  auto m = expect_config_error([] { make_device("device:\n  step_s: 0.001\n"); });
   EXPECT_EQ(m.key(), "device.type");
   EXPECT_NE(m.problem().find("missing"), std::string::npos);
 }
@@ -115,7 +95,7 @@ TEST(Registry, PluginsGoThroughTheSamePath) {
   EXPECT_NO_THROW(config::check_unknown_keys(v));
   // The private registry does not know the builtins.
   config::Value w = config::parse_text("device: {type: omni_sim}\n", "p.yaml");
-  auto e = expect_error([&] { r.create(config::Section(w, "", nullptr).section("device"), ctx); });
+  auto e = expect_config_error([&] { r.create(config::Section(w, "", nullptr).section("device"), ctx); });
   EXPECT_NE(e.problem().find("known types: fake_driver"), std::string::npos) << e.what();
 }
 
@@ -123,7 +103,7 @@ TEST(Registry, PluginsGoThroughTheSamePath) {
 // Creating each builtin from YAML
 
 TEST(Builtins, LinearJointSimFromYaml) {
-  auto m = make(R"(device:
+  auto m = make_device(R"(device:
   type: linear_joint_sim
   plant: {a1: 0, a2: -6.25, b: 0.2729}
   initial: [0.05, 0]
@@ -146,14 +126,14 @@ TEST(Builtins, LinearJointSimFromYaml) {
   EXPECT_EQ(s.position[0], 0.05);
   EXPECT_NEAR(s.force[0], 10 * 0.05, 1e-15);  // force channel = F_e = k_e x1
   // Without an environment the force channel is not meaningful.
-  auto bare = make("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}}\n");
+  auto bare = make_device("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}}\n");
   EXPECT_FALSE(bare.dev->info().has_force_sensor);
   EXPECT_EQ(bare.dev->info().command_limit[0], kLinearJointDefaultInputLimit);
   EXPECT_EQ(as<SimulatedDevice>(bare).step_ns(), kMs);  // default: the loop period
 }
 
 TEST(Builtins, LinearJointSimSpringEquilibriumThroughTheDevice) {
-  auto m = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656},"
+  auto m = make_device("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656},"
                 " environment: {type: spring_damper, k_e: 10}}\n");
   m.dev->start(0);
   DeviceState s;
@@ -168,43 +148,43 @@ TEST(Builtins, LinearJointSimSpringEquilibriumThroughTheDevice) {
 
 TEST(Builtins, PlantNominalUsesTheContextModel) {
   const std::string y = "device: {type: linear_joint_sim, plant: nominal}\n";
-  auto e = expect_error([&] { make(y); });
+  auto e = expect_config_error([&] { make_device(y); });
   EXPECT_EQ(e.key(), "device.plant");
   EXPECT_EQ(e.mark().line, 1);
   const model::JointModel nominal{0.0, -7.1429, 0.2656};
   DeviceContext ctx;
   ctx.role = "master";
   ctx.nominal = &nominal;
-  auto m = make(y, ctx);
+  auto m = make_device(y, ctx);
   auto& sim = as<LinearJointSim>(m);
   EXPECT_EQ(sim.params().plant.a2, nominal.a2);
   EXPECT_EQ(sim.params().plant.b, nominal.b);
-  auto bad = expect_error([&] { make("device: {type: linear_joint_sim, plant: nomnal}\n", ctx); });
+  auto bad = expect_config_error([&] { make_device("device: {type: linear_joint_sim, plant: nomnal}\n", ctx); });
   EXPECT_EQ(bad.key(), "device.plant");
 }
 
 TEST(Builtins, MissingRequiredKeysHaveALine) {
-  auto e = expect_error([] { make("device:\n  type: linear_joint_sim\n  plant:\n    a2: -7\n"); });
+  auto e = expect_config_error([] { make_device("device:\n  type: linear_joint_sim\n  plant:\n    a2: -7\n"); });
   EXPECT_EQ(e.key(), "device.plant.b");
   EXPECT_EQ(e.mark().line, 4);  // the plant map
   EXPECT_NE(e.problem().find("missing"), std::string::npos);
-  auto p = expect_error([] { make("device:\n  type: linear_joint_sim\n"); });
+  auto p = expect_config_error([] { make_device("device:\n  type: linear_joint_sim\n"); });
   EXPECT_EQ(p.key(), "device.plant");
   EXPECT_GT(p.mark().line, 0);
-  auto f = expect_error([] { make("x: 0\ndevice:\n  type: constant_force\n"); });
+  auto f = expect_config_error([] { make_device("x: 0\ndevice:\n  type: constant_force\n"); });
   EXPECT_EQ(f.key(), "device.force_N");
   EXPECT_EQ(f.mark().line, 3);
-  auto k = expect_error([] { make("device:\n  type: qube_servo2_sim\n  environment:\n    type: wall\n"); });
+  auto k = expect_config_error([] { make_device("device:\n  type: qube_servo2_sim\n  environment:\n    type: wall\n"); });
   EXPECT_EQ(k.key(), "device.environment.k_e");
   EXPECT_EQ(k.mark().line, 4);
-  auto r = expect_error([] { make("device:\n  type: qube_servo2_sim\n  voltage_limit_V: 30\n"); });
+  auto r = expect_config_error([] { make_device("device:\n  type: qube_servo2_sim\n  voltage_limit_V: 30\n"); });
   EXPECT_EQ(r.key(), "device.voltage_limit_V");
   EXPECT_EQ(r.mark().line, 3);
 }
 
 TEST(Builtins, EveryKeyIsReadSoTyposAreCaught) {
   // All keys given: check_unknown_keys passes, so each one was read by the factory.
-  EXPECT_NO_THROW(make(R"(device:
+  EXPECT_NO_THROW(make_device(R"(device:
   type: qube_servo2_sim
   actual: {a2: -8, b: 120}
   voltage_limit_V: 12
@@ -214,7 +194,7 @@ TEST(Builtins, EveryKeyIsReadSoTyposAreCaught) {
   environment: {type: wall, k_e: 1, b_e: 0.1, x_wall: 0.2}
   step_s: 0.002
 )"));
-  EXPECT_NO_THROW(make(R"(device:
+  EXPECT_NO_THROW(make_device(R"(device:
   type: omni_sim
   mass_kg: 0.12
   hand_stiffness_N_m: 250
@@ -227,20 +207,20 @@ TEST(Builtins, EveryKeyIsReadSoTyposAreCaught) {
   intent: {type: sine, center_m: 0.15, amplitude_m: 0.04, frequency_Hz: 0.5, phase_rad: 0.1}
   step_s: 0.001
 )"));
-  EXPECT_NO_THROW(make("device: {type: constant_force, profile: {type: ramp, from_N: 0, to_N: 1, start_s: 1, "
+  EXPECT_NO_THROW(make_device("device: {type: constant_force, profile: {type: ramp, from_N: 0, to_N: 1, start_s: 1, "
                        "duration_s: 2}, step_s: 0.001}\n"));
-  auto e = expect_error([] { make("device:\n  type: qube_servo2_sim\n  voltage_limit: 5\n"); });
+  auto e = expect_config_error([] { make_device("device:\n  type: qube_servo2_sim\n  voltage_limit: 5\n"); });
   EXPECT_EQ(e.key(), "device.voltage_limit");
   EXPECT_EQ(e.mark().line, 3);
   EXPECT_NE(e.problem().find("voltage_limit_V"), std::string::npos) << e.what();
   // A key of the other environment kind is not read, hence refused.
-  auto w = expect_error([] { make("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}, "
+  auto w = expect_config_error([] { make_device("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}, "
                                   "environment: {type: spring_damper, k_e: 1, x_wall: 0.1}}\n"); });
   EXPECT_EQ(w.key(), "device.environment.x_wall");
 }
 
 TEST(Builtins, QubeServo2SimFromYaml) {
-  auto m = make("device: {type: qube_servo2_sim, actual: {a2: -10, b: 100}, initial_rad: 0.05}\n");
+  auto m = make_device("device: {type: qube_servo2_sim, actual: {a2: -10, b: 100}, initial_rad: 0.05}\n");
   const DeviceInfo& i = m.dev->info();
   EXPECT_EQ(i.type, "qube_servo2_sim");
   EXPECT_EQ(i.unit, CommandUnit::Voltage_V);
@@ -269,7 +249,7 @@ TEST(Builtins, QubeServo2SimFromYaml) {
 }
 
 TEST(Builtins, OmniSimFromYaml) {
-  auto m = make(R"(device:
+  auto m = make_device(R"(device:
   type: omni_sim
   intent:
     type: steps
@@ -308,7 +288,7 @@ TEST(Builtins, OmniSimFromYaml) {
   }
   EXPECT_NEAR(s.position[0], 0.2 + 3.3 / 300.0, 1e-6);
   // Defaults: hold at the range centre, workspace centre ± 0.08.
-  auto d = make("device: {type: omni_sim, button_pressed: false}\n");
+  auto d = make_device("device: {type: omni_sim, button_pressed: false}\n");
   d.dev->start(0);
   d.dev->read(0, s);
   EXPECT_DOUBLE_EQ(s.position[0], 0.15);
@@ -318,23 +298,23 @@ TEST(Builtins, OmniSimFromYaml) {
 }
 
 TEST(Builtins, OmniSimIntentErrorsHaveLines) {
-  auto e = expect_error([] {
-    make("device:\n  type: omni_sim\n  intent:\n    type: steps\n    steps:\n      - [0, 0.1]\n      - [0, 0.2]\n");
+  auto e = expect_config_error([] {
+    make_device("device:\n  type: omni_sim\n  intent:\n    type: steps\n    steps:\n      - [0, 0.1]\n      - [0, 0.2]\n");
   });
   EXPECT_EQ(e.key(), "device.intent.steps[1]");
   EXPECT_EQ(e.mark().line, 7);
-  auto r = expect_error([] { make("device:\n  type: omni_sim\n  range: [0.2, 0.1]\n"); });
+  auto r = expect_config_error([] { make_device("device:\n  type: omni_sim\n  range: [0.2, 0.1]\n"); });
   EXPECT_EQ(r.key(), "device.range");
   EXPECT_EQ(r.mark().line, 3);
-  auto w = expect_error([] { make("device:\n  type: omni_sim\n  workspace: [0.12, 0.3]\n"); });
+  auto w = expect_config_error([] { make_device("device:\n  type: omni_sim\n  workspace: [0.12, 0.3]\n"); });
   EXPECT_EQ(w.key(), "device.range");
-  auto s = expect_error([] { make("device:\n  type: omni_sim\n  intent: {type: sine, amplitude_m: 0.01}\n"); });
+  auto s = expect_config_error([] { make_device("device:\n  type: omni_sim\n  intent: {type: sine, amplitude_m: 0.01}\n"); });
   EXPECT_EQ(s.key(), "device.intent.frequency_Hz");
   EXPECT_EQ(s.mark().line, 3);
 }
 
 TEST(Builtins, ConstantForceProfilesAndRecordedCommands) {
-  auto c = make("device: {type: constant_force, force_N: 1.0}\n");
+  auto c = make_device("device: {type: constant_force, force_N: 1.0}\n");
   const DeviceInfo& i = c.dev->info();
   EXPECT_EQ(i.type, "constant_force");
   EXPECT_TRUE(i.has_force_sensor);
@@ -351,19 +331,19 @@ TEST(Builtins, ConstantForceProfilesAndRecordedCommands) {
   EXPECT_EQ(cf.last_command(), 0.73);
   EXPECT_EQ(cf.writes(), 1u);
 
-  auto st = make("device: {type: constant_force, profile: {type: step, before_N: 0.2, after_N: 1, at_s: 0.01}}\n");
+  auto st = make_device("device: {type: constant_force, profile: {type: step, before_N: 0.2, after_N: 1, at_s: 0.01}}\n");
   st.dev->start(0);
   st.dev->read(9 * kMs, s);
   EXPECT_EQ(s.force[0], 0.2);
   st.dev->read(10 * kMs, s);
   EXPECT_EQ(s.force[0], 1.0);
-  auto rp = make("device: {type: constant_force, profile: {type: ramp, to_N: 2, start_s: 0.01, duration_s: 0.02}}\n");
+  auto rp = make_device("device: {type: constant_force, profile: {type: ramp, to_N: 2, start_s: 0.01, duration_s: 0.02}}\n");
   rp.dev->start(0);
   rp.dev->read(20 * kMs, s);
   EXPECT_NEAR(s.force[0], 1.0, 1e-12);
   rp.dev->read(40 * kMs, s);
   EXPECT_EQ(s.force[0], 2.0);
-  auto both = expect_error([] { make("device: {type: constant_force, force_N: 1, profile: {type: constant, force_N: 1}}\n"); });
+  auto both = expect_config_error([] { make_device("device: {type: constant_force, force_N: 1, profile: {type: constant, force_N: 1}}\n"); });
   EXPECT_EQ(both.key(), "device.force_N");
 }
 
@@ -371,7 +351,7 @@ TEST(Builtins, ConstantForceProfilesAndRecordedCommands) {
 // The time-stepping rule
 
 TEST(TimeStepping, OneStepPerPeriodAndFiveAfterAFivePeriodStall) {
-  auto m = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}}\n");
+  auto m = make_device("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}}\n");
   auto& sim = as<SimulatedDevice>(m);
   // Reference: the model stepped by hand with the same held inputs.
   model::LinearJoint ref(model::JointModel{0, -7.1429, 0.2656});
@@ -403,7 +383,7 @@ TEST(TimeStepping, OneStepPerPeriodAndFiveAfterAFivePeriodStall) {
 }
 
 TEST(TimeStepping, HalfAStepOfJitterStillGivesOneStepPerTick) {
-  auto m = make("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}}\n");
+  auto m = make_device("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}}\n");
   auto& sim = as<SimulatedDevice>(m);
   m.dev->start(0);
   DeviceState s;
@@ -418,7 +398,7 @@ TEST(TimeStepping, HalfAStepOfJitterStillGivesOneStepPerTick) {
 }
 
 TEST(TimeStepping, StepSmallerThanThePeriodSubsteps) {
-  auto m = make("device: {type: qube_servo2_sim, step_s: 0.00025}\n");
+  auto m = make_device("device: {type: qube_servo2_sim, step_s: 0.00025}\n");
   auto& sim = as<SimulatedDevice>(m);
   m.dev->start(0);
   DeviceState s;
@@ -428,7 +408,7 @@ TEST(TimeStepping, StepSmallerThanThePeriodSubsteps) {
 }
 
 TEST(TimeStepping, HugeClockJumpIsDroppedAndReportedNotIntegrated) {
-  auto m = make("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}}\n");
+  auto m = make_device("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}}\n");
   auto& sim = as<SimulatedDevice>(m);
   m.dev->start(0);
   DeviceState s;
@@ -443,7 +423,7 @@ TEST(TimeStepping, HugeClockJumpIsDroppedAndReportedNotIntegrated) {
 }
 
 TEST(Commands, SaturationNonFiniteAndZeroOutput) {
-  auto m = make("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}, input_limit: 2}\n");
+  auto m = make_device("device: {type: linear_joint_sim, plant: {a2: -1, b: 1}, input_limit: 2}\n");
   auto& sim = as<SimulatedDevice>(m);
   m.dev->start(0);
   double c = 5;
@@ -478,7 +458,7 @@ TEST(Commands, SaturationNonFiniteAndZeroOutput) {
 }
 
 TEST(Commands, RealTimeCallsAreNoexcept) {
-  auto m = make("device: {type: omni_sim}\n");
+  auto m = make_device("device: {type: omni_sim}\n");
   Device& d = *m.dev;
   DeviceState s;
   const double c = 0;
@@ -535,10 +515,10 @@ TEST(JointSim, NonlinearTermsAndDisturbanceEnterTheAcceleration) {
 // the timeout and 0 after it; positive control: the same device written every period keeps
 // its command (and one write re-arms the watchdog).
 TEST(Watchdog, AnUncommandedSimulatedDeviceZeroesItsOutputAfterItsTimeout) {
-  auto dflt = make("device: {type: qube_servo2_sim}\n");
+  auto dflt = make_device("device: {type: qube_servo2_sim}\n");
   EXPECT_EQ(dflt.dev->info().command_timeout_ns, 100 * kMs) << "on by default: 0.1 s";
 
-  auto m = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0.05}\n");
+  auto m = make_device("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0.05}\n");
   auto& sim = as<SimulatedDevice>(m);
   EXPECT_EQ(m.dev->info().command_timeout_ns, 50 * kMs);
   model::LinearJoint ref(model::JointModel{0, -7.1429, 0.2656});
@@ -559,7 +539,7 @@ TEST(Watchdog, AnUncommandedSimulatedDeviceZeroesItsOutputAfterItsTimeout) {
   EXPECT_LT(std::abs(s.velocity[0]), 0.5 * 2.0 * 0.2656 / 7.1429) << "the joint is coasting down, not driven";
 
   // Written every period: no expiry over the same 200 ms, the command held.
-  auto c = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0.05}\n");
+  auto c = make_device("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0.05}\n");
   auto& csim = as<SimulatedDevice>(c);
   c.dev->start(t0);
   for (int k = 1; k <= 200; ++k) {
@@ -573,7 +553,7 @@ TEST(Watchdog, AnUncommandedSimulatedDeviceZeroesItsOutputAfterItsTimeout) {
   m.dev->read(t0 + 201 * kMs, s);
   EXPECT_EQ(sim.held_command(), u);
   // 0 disables it.
-  auto off = make("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0}\n");
+  auto off = make_device("device: {type: linear_joint_sim, plant: {a2: -7.1429, b: 0.2656}, command_timeout_s: 0}\n");
   auto& osim = as<SimulatedDevice>(off);
   off.dev->start(t0);
   off.dev->write(t0, &u);
