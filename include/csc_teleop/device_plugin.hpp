@@ -32,27 +32,28 @@ namespace csc::plugin {
 
 /// Constraints and documentation of a numeric key (the layout of config::NumberSpec).
 struct NumberSpec {
-  const char* unit = "";
-  double min = -std::numeric_limits<double>::infinity();
-  double max = std::numeric_limits<double>::infinity();
-  bool min_exclusive = false;
-  const char* doc = "";
+  const char* unit = "";                                   ///< e.g. "N/m"; "" dimensionless
+  double min = -std::numeric_limits<double>::infinity();   ///< lowest accepted value
+  double max = std::numeric_limits<double>::infinity();    ///< highest accepted value
+  bool min_exclusive = false;                              ///< the value must be > min
+  const char* doc = "";                                    ///< one line for the config reference
 };
 /// Documentation of a non-numeric key.
 struct KeySpec {
-  const char* doc = "";
+  const char* doc = "";  ///< one line for the config reference
 };
 /// Documentation of a list of rows, e.g. `[[t_s, x_m], ...]`.
 struct RowsSpec {
-  const char* row_form = "";
-  const char* unit = "";
-  const char* constraint = "";
-  const char* doc = "";
+  const char* row_form = "";    ///< how one row is written, e.g. "[t_s, x_m]"
+  const char* unit = "";        ///< units of the columns, e.g. "s, m"
+  const char* constraint = "";  ///< rules the driver checks itself (fail_row), for the reference
+  const char* doc = "";         ///< one line for the config reference
 };
 
 /// The host refused a value; it holds the error (file, line, key).
 class ConfigFailed : public std::exception {
  public:
+  /// A fixed text: the message that matters is the host's.
   const char* what() const noexcept override { return "configuration refused by the host"; }
 };
 
@@ -63,37 +64,50 @@ class Config {
   using key_spec = KeySpec;
   using rows_spec = RowsSpec;
 
+  /// The map `cfg` of the trial file, read through `host` (both as `create` receives them).
   Config(const csc_host_api* host, const csc_config* cfg) noexcept : host_(host), cfg_(cfg) {}
 
   /// The host (role, loop period, log).
   const csc_host_api& host() const noexcept { return *host_; }
+  /// `key` is present and not null.
   bool has(const std::string& key) const { return host_->has(cfg_, key.c_str()) == 1; }
 
+  /// A required finite number within `s`.
   double number(const std::string& key, const NumberSpec& s) const { return read_number(key, nullptr, s); }
+  /// A finite number within `s`, `fallback` when absent.
   double number_or(const std::string& key, double fallback, const NumberSpec& s) const {
     return read_number(key, &fallback, s);
   }
+  /// A required whole number within `s`.
   long integer(const std::string& key, const NumberSpec& s) const { return read_integer(key, nullptr, s); }
+  /// A whole number within `s`, `fallback` when absent.
   long integer_or(const std::string& key, long fallback, const NumberSpec& s) const {
     const std::int64_t f = fallback;
     return read_integer(key, &f, s);
   }
+  /// A required true/false.
   bool boolean(const std::string& key, const KeySpec& s) const { return read_boolean(key, nullptr, s); }
+  /// true/false, `fallback` when absent.
   bool boolean_or(const std::string& key, bool fallback, const KeySpec& s) const {
     const std::int32_t f = fallback ? 1 : 0;
     return read_boolean(key, &f, s);
   }
+  /// A required string (at most 4095 bytes).
   std::string text(const std::string& key, const KeySpec& s) const { return read_text(key, nullptr, s); }
+  /// A string, `fallback` when absent.
   std::string text_or(const std::string& key, const std::string& fallback, const KeySpec& s) const {
     return read_text(key, fallback.c_str(), s);
   }
+  /// A required string, one of `choices`.
   std::string choice(const std::string& key, const std::vector<std::string>& choices, const KeySpec& s) const {
     return read_choice(key, nullptr, choices, s);
   }
+  /// One of `choices`, `fallback` (one of them) when absent.
   std::string choice_or(const std::string& key, const std::string& fallback, const std::vector<std::string>& choices,
                         const KeySpec& s) const {
     return read_choice(key, fallback.c_str(), choices, s);
   }
+  /// A required list of `min_count` to `max_count` finite numbers, each within `s`.
   std::vector<double> numbers(const std::string& key, const NumberSpec& s, std::size_t min_count = 1,
                               std::size_t max_count = 64) const {
     std::vector<double> out(max_count);
@@ -103,7 +117,8 @@ class Config {
     out.resize(n);
     return out;
   }
-  /// Rows of `columns` finite numbers (at most 4096 rows).
+  /// Rows of `columns` finite numbers (at most 4096 rows); absent and not `required`: none.
+  /// Rules between rows are the driver's: report them with fail_row.
   std::vector<std::vector<double>> rows(const std::string& key, std::size_t columns, const RowsSpec& s,
                                         bool required) const {
     constexpr std::size_t kMaxRows = 4096;
@@ -117,11 +132,13 @@ class Config {
                     flat.begin() + static_cast<std::ptrdiff_t>((i + 1) * columns));
     return out;
   }
+  /// A required nested map.
   Config section(const std::string& key, const KeySpec& s = {}) const {
     const csc_config* sub = nullptr;
     check(host_->section(cfg_, key.c_str(), 1, s.doc, &sub));
     return Config(host_, sub);
   }
+  /// A nested map, nullopt when absent.
   std::optional<Config> optional_section(const std::string& key, const KeySpec& s = {}) const {
     const csc_config* sub = nullptr;
     check(host_->section(cfg_, key.c_str(), 0, s.doc, &sub));
@@ -133,6 +150,7 @@ class Config {
     host_->fail(cfg_, key.c_str(), problem.c_str());
     throw ConfigFailed();
   }
+  /// Records the driver's own check that failed at row `row` of the list `key` and throws.
   [[noreturn]] void fail_row(const std::string& key, std::size_t row, const std::string& problem) const {
     host_->fail_row(cfg_, key.c_str(), row, problem.c_str());
     throw ConfigFailed();

@@ -15,10 +15,14 @@ namespace csc::device {
 /// The default watchdog of a simulated device, as the builtin types have (registry.cpp).
 inline constexpr std::int64_t kSimCommandTimeoutNs = 100'000'000;
 
+/// A simulated device as a plugin driver: every call forwards to the device.
 class SimDriver final : public plugin::Driver {
  public:
+  /// Owns `d`.
   explicit SimDriver(std::unique_ptr<SimulatedDevice> d) : d_(std::move(d)) {}
+  /// Resets the physics to the configured initial state at `t0_ns`.
   void start(std::int64_t t0_ns) override { d_->start(t0_ns); }
+  /// Integrates up to `now_ns` and copies the state into the C struct; false: not ok.
   bool read(std::int64_t now_ns, csc_device_state& out) noexcept override {
     DeviceState s;
     d_->read(now_ns, s);
@@ -31,12 +35,15 @@ class SimDriver final : public plugin::Driver {
     out.ok = s.ok ? 1 : 0;
     return s.ok;
   }
+  /// Holds command[0..n) from `now_ns` on (the device saturates it).
   void write(std::int64_t now_ns, const double* command, int n) noexcept override {
     double u[kMaxJoints] = {0};
     std::copy(command, command + std::clamp(n, 0, kMaxJoints), u);
     d_->write(now_ns, u);
   }
+  /// Holds 0.
   void zero_output() noexcept override { d_->zero_output(); }
+  /// The simulated amplifier's watchdog (SimulatedDevice::set_command_timeout_ns).
   bool set_command_timeout(std::int64_t timeout_ns) override {
     d_->set_command_timeout_ns(timeout_ns);
     return true;
