@@ -25,6 +25,7 @@
 #include "runtime/network_transport.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
+#include "support/security_yaml.hpp"
 #include "support/dds_trial.hpp"
 #include "support/packet_counter.hpp"
 #include "support/process.hpp"
@@ -62,14 +63,7 @@ struct SecuredTrial {
     plain = dir / "plain.yaml";
     secured = dir / "secured.yaml";
     std::ofstream(plain) << base;
-    std::ofstream(secured) << base
-                           << "  security:\n"
-                              "    identity_ca: creds/ca.pem\n"
-                              "    permissions_ca: creds/ca.pem\n"
-                              "    governance: creds/governance.p7s\n"
-                              "    certificate: \"creds/{node}.pem\"\n"
-                              "    private_key: \"creds/{node}.key\"\n"
-                              "    permissions: \"creds/{node}.permissions.p7s\"\n";
+    std::ofstream(secured) << base << test::kSecurityBlock;
     sets = iso.sets();
   }
 };

@@ -11,6 +11,7 @@
 
 #include "config/value.hpp"
 #include "runtime/trial.hpp"
+#include "support/security_yaml.hpp"
 #include "support/reference.hpp"
 
 using namespace csc;
@@ -22,15 +23,7 @@ std::string base_text() {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-const char* const kSecurity =
-    "network:\n"
-    "  security:\n"
-    "    identity_ca: creds/ca.pem\n"
-    "    permissions_ca: creds/ca.pem\n"
-    "    governance: creds/governance.p7s\n"
-    "    certificate: \"creds/{node}.pem\"\n"
-    "    private_key: \"creds/{node}.key\"\n"
-    "    permissions: \"creds/{node}.permissions.p7s\"\n";
+const std::string kSecurity = std::string("network:\n") + test::kSecurityBlock;
 
 struct Dir {
   test::TempDir dir{"security-config"};
@@ -66,7 +59,7 @@ TEST(SecurityConfig, AbsentMeansUnsecured) {
   for (const auto& n : t->nodes) EXPECT_FALSE(n.network.security.enabled()) << n.name;
 }
 
-TEST(SecurityConfig, NodePlaceholderAndRelativePathsResolvePerNode) {
+TEST(SecurityConfig, NodeSubstitutionAndRelativePathsResolvePerNode) {
   Dir d;
   const auto t = runtime::load_trial(d.write(base_text() + kSecurity), {});
   const std::string creds = std::filesystem::path(d.dir / "creds").lexically_normal().string();
