@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -24,6 +25,14 @@ inline void add_trial_args(CLI::App& app, TrialArgs& a) {
   app.add_option("trial", a.trial, "trial file (YAML)")->required();
   app.add_option("--set", a.overrides, "override any key: path.to.key=value (repeatable), e.g. --set design.p=2");
   app.set_version_flag("--version", std::string("csc-teleop ") + kVersion);
+}
+
+/// True when no `--json` path is given or the file can be written; else prints why. Checked
+/// before any work, so a bad path costs no trial.
+inline bool json_output_writable(const std::string& path) {
+  if (path.empty() || std::ofstream(path)) return true;
+  std::fprintf(stderr, "error: --json %s: cannot write that file\n", path.c_str());
+  return false;
 }
 
 /// Loads the trial or prints the error (file:line:col: key: problem) and returns nullptr.

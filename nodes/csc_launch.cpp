@@ -118,11 +118,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : csc::runtime::kExitConfig;
   }
-  // A file that cannot be written is found now, not after the trial.
-  if (!json_path.empty() && !std::ofstream(json_path)) {
-    std::fprintf(stderr, "error: --json %s: cannot write that file\n", json_path.c_str());
-    return csc::runtime::kExitConfig;
-  }
+  if (!csc::cli::json_output_writable(json_path)) return csc::runtime::kExitConfig;
   // Validate everything before anything starts or any file is written.
   auto trial = csc::cli::load_or_report(args);
   if (!trial) return csc::runtime::kExitConfig;

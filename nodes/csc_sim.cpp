@@ -26,10 +26,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : csc::runtime::kExitConfig;
   }
-  if (!json_path.empty() && !std::ofstream(json_path)) {
-    std::fprintf(stderr, "error: --json %s: cannot write that file\n", json_path.c_str());
-    return csc::runtime::kExitConfig;
-  }
+  if (!csc::cli::json_output_writable(json_path)) return csc::runtime::kExitConfig;
   auto trial = csc::cli::load_or_report(args);
   if (!trial) return csc::runtime::kExitConfig;
   if (duration < 0 && trial->duration_s <= 0) {

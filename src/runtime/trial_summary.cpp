@@ -19,6 +19,8 @@ std::string num(double v, const char* fmt = "%.5g") {
   return b;
 }
 std::string pad(const std::string& s, std::size_t w) { return s.size() >= w ? s : s + std::string(w - s.size(), ' '); }
+// Headline signals every architecture's laws record under these names (the table and the JSON).
+constexpr const char* headline[] = {"x_op", "F_m", "x_m1", "s_m", "F_r", "x_s1", "s_s", "F_e"};
 }  // namespace
 
 std::string format_trial_summary(const Trial& trial, const std::string& dir, double window_s,
@@ -29,8 +31,6 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
                 trial.arch->name().c_str(), fingerprint_hex(trial.fingerprint).c_str(), dir.c_str());
   out += line;
   out += "steady state (mean of the last " + num(window_s, "%g") + " s):\n";
-  // Headline signals every architecture's laws record under these names.
-  const char* headline[] = {"x_op", "F_m", "x_m1", "s_m", "F_r", "x_s1", "s_s", "F_e"};
   out += "  " + pad("node", 10);
   for (const char* h : headline) out += pad(h, 11);
   out += "\n";
@@ -200,7 +200,6 @@ std::string trial_summary_json(const Trial& trial, const std::string& dir, doubl
   o += ",\"window_s\":" + json_number(window_s);
   for (const auto& [k, v] : extra) o += "," + json_string(k) + ":" + v;
   o += ",\"nodes\":{";
-  const char* headline[] = {"x_op", "F_m", "x_m1", "s_m", "F_r", "x_s1", "s_s", "F_e"};
   bool first_node = true;
   for (const auto& n : trial.nodes) {
     o += (first_node ? "" : ",") + json_string(n.name) + ":{";
