@@ -27,12 +27,20 @@
  *              logging. The host never passes non-finite commands and clamps them at
  *              command_limit, but a driver saturates again (its amplifier's rule).
  *   - close    zero output and release the hardware (the host zeroes first too).
+ *   - wait_servo_tick (version 2, optional) blocks the node's loop thread until the next tick
+ *              of the device's own servo loop (an OpenHaptics scheduler callback, a HIL task's
+ *              sample clock), for nodes configured with `loop_clock: device`: the vendor's
+ *              clock then paces the node instead of the node's timer.
  * Errors: functions returning int return 0 on success; on failure they write a
  * NUL-terminated message into the buffer they are given (at most `capacity` bytes).
  *
  * Plain C, fixed-width types, no C++ across the boundary: a driver may be built with another
  * compiler or in C. The host checks csc_device_plugin_abi_version() before anything else and
  * `struct_size` of the table, so a table from an older ABI is refused instead of misread.
+ *
+ * Versions: 1 — the table up to `destroy`; 2 — adds csc_device_info.servo_period_ns and
+ * csc_device_plugin.wait_servo_tick at the ends of their structs. The host loads both (a
+ * version-1 driver is read through its own, shorter `struct_size` and has no servo clock).
  */
 #ifndef CSC_TELEOP_DEVICE_PLUGIN_H
 #define CSC_TELEOP_DEVICE_PLUGIN_H
@@ -45,7 +53,9 @@ extern "C" {
 #endif
 
 /** Version of this ABI; any change of a struct or a signature below increments it. */
-#define CSC_DEVICE_ABI_VERSION 1u
+#define CSC_DEVICE_ABI_VERSION 2u
+/** Oldest version this runtime still loads: members are only ever appended to the structs. */
+#define CSC_DEVICE_ABI_MIN_VERSION 1u
 /** Largest number of joints one device exposes (csc::device::kMaxJoints). */
 #define CSC_DEVICE_MAX_JOINTS 8
 
@@ -80,6 +90,10 @@ typedef struct csc_device_info {
   /** The device's own command watchdog: with no write for this long it zeroes its output by
    *  itself (real amplifiers and HIL boards have one). 0: none. set_command_timeout changes it. */
   int64_t command_timeout_ns;
+  /** (Version 2) Period of the device's own servo loop, ns, when the driver can pace the node
+   *  with it (wait_servo_tick); 0: no servo clock. A driver sets it to the node's period
+   *  (csc_host_api.period_ns) when it can run its servo loop at that rate. */
+  int64_t servo_period_ns;
 } csc_device_info;
 
 /** What the device measured at one instant. */
@@ -153,6 +167,19 @@ typedef struct csc_host_api {
 /** An open device: the driver's own object, opaque to the host. */
 typedef struct csc_device csc_device;
 
+/** One tick of a device's servo loop (version 2). */
+typedef struct csc_servo_tick {
+  uint64_t index; /**< ticks since start: a jump of more than 1 means ticks the node missed */
+  int64_t t_ns;   /**< clock time (CLOCK_MONOTONIC) of the tick */
+} csc_servo_tick;
+
+/** Results of wait_servo_tick. */
+enum csc_servo_wait {
+  CSC_SERVO_TICK = 1,    /**< a tick came: *tick is filled */
+  CSC_SERVO_TIMEOUT = 0, /**< none came before the timeout */
+  CSC_SERVO_FAULT = -1   /**< the servo loop failed (vendor error, device lost) */
+};
+
 /** The function table a driver exports. Optional entries may be NULL. */
 typedef struct csc_device_plugin {
   uint32_t abi_version;  /**< CSC_DEVICE_ABI_VERSION the driver was built with */
@@ -181,7 +208,19 @@ typedef struct csc_device_plugin {
   void (*close)(csc_device* dev);
   /** Frees `dev` (after close). */
   void (*destroy)(csc_device* dev);
+
+  /* ---- version 2 ---- */
+  /** Optional, real-time: blocks until the next tick of the device's servo loop after the
+   *  last one returned, or until clock time timeout_at_ns (CLOCK_MONOTONIC). Returns an enum
+   *  csc_servo_wait. Called only from the node's loop thread, between start and close, and only
+   *  when info.servo_period_ns > 0. A tick that came while the node was busy is returned at
+   *  once (the latest one; its index says how many were missed). A vendor call that cannot time
+   *  out (a HIL task read) may block past timeout_at_ns: the driver documents it. */
+  int (*wait_servo_tick)(csc_device* dev, int64_t timeout_at_ns, csc_servo_tick* tick);
 } csc_device_plugin;
+
+/** sizeof(csc_device_plugin) of a version-1 driver. */
+#define CSC_DEVICE_PLUGIN_V1_SIZE offsetof(csc_device_plugin, wait_servo_tick)
 
 /** The two symbols a driver library exports. */
 typedef uint32_t (*csc_device_plugin_abi_version_fn)(void);

@@ -217,6 +217,12 @@ class Driver {
   virtual bool set_command_timeout(std::int64_t /*timeout_ns*/) { return false; }
   /// Output zero, hardware released.
   virtual void close() noexcept {}
+  /// Real-time: the next tick of the device's servo loop, or CSC_SERVO_TIMEOUT at clock time
+  /// `timeout_at_ns` (an enum csc_servo_wait). Only called when the driver set
+  /// csc_device_info::servo_period_ns; default: no servo clock.
+  virtual int wait_servo_tick(std::int64_t /*timeout_at_ns*/, csc_servo_tick& /*tick*/) noexcept {
+    return CSC_SERVO_FAULT;
+  }
 };
 
 /// The function that parses the keys, fills `info` and returns a new driver.
@@ -283,6 +289,9 @@ const csc_device_plugin* table(const char* type, const char* summary) noexcept {
     };
     p.close = [](csc_device* d) { detail::self(d)->close(); };
     p.destroy = [](csc_device* d) { delete detail::self(d); };
+    p.wait_servo_tick = [](csc_device* d, std::int64_t timeout_at_ns, csc_servo_tick* tick) -> int {
+      return detail::self(d)->wait_servo_tick(timeout_at_ns, *tick);
+    };
     return p;
   }();
   return &t;

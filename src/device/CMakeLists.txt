@@ -34,3 +34,7 @@ function(csc_device_plugin name)
 endfunction()
 csc_device_plugin(omni_sim plugins/omni_sim.cpp)
 csc_device_plugin(qube_servo2_sim plugins/qube_servo2_sim.cpp)
+# Vendor drivers: the vendor library (OpenHaptics' libHD.so, Quanser's libhil.so) is dlopen'ed
+# when the device opens, so they build on every machine (tests: tests/fake_vendor/).
+csc_device_plugin(geomagic_touch plugins/geomagic_touch.cpp)
+csc_device_plugin(quanser_qube_servo2 plugins/quanser_qube_servo2.cpp)

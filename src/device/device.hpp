@@ -50,6 +50,20 @@ struct DeviceState {
   bool ok = true;                                 ///< false: the device reports a fault
 };
 
+/// One tick of a device's own servo loop (an OpenHaptics scheduler callback, a HIL task's
+/// sample clock), which can pace a node's loop instead of the node's timer.
+struct ServoTick {
+  std::uint64_t index = 0;  ///< ticks since start; a jump of more than 1: ticks the node missed
+  std::int64_t t_ns = 0;    ///< CLOCK_MONOTONIC time of the tick
+};
+
+/// Result of Device::wait_servo_tick.
+enum class TickWait : std::uint8_t {
+  Tick,     ///< a tick came
+  Timeout,  ///< none before the timeout
+  Fault,    ///< the servo loop failed, or the device has none
+};
+
 /// A device that cannot be opened (no link to its peer or hardware, a missing or refused
 /// driver library): the node stops before the trial with this message (exit code 7).
 class DeviceOpenError : public std::runtime_error {
@@ -77,6 +91,14 @@ class Device {
   virtual void write(std::int64_t now_ns, const double* command) noexcept = 0;
   /// Sets every output to zero (safe state). Real-time; must be idempotent.
   virtual void zero_output() noexcept = 0;
+  /// Period of the device's own servo loop, ns, when it can pace the node's loop
+  /// (`loop_clock: device`); 0: it has none (default).
+  virtual std::int64_t servo_period_ns() const noexcept { return 0; }
+  /// Blocks until the next servo tick after the last one returned, or until CLOCK_MONOTONIC
+  /// time `timeout_at_ns`. Real-time; called from the node's loop thread only, after start.
+  virtual TickWait wait_servo_tick(std::int64_t /*timeout_at_ns*/, ServoTick& /*tick*/) noexcept {
+    return TickWait::Fault;
+  }
 };
 
 }  // namespace csc::device

@@ -289,17 +289,26 @@ const DevicePlugin& load_device_plugin(const std::string& name, const config::Se
     cfg.fail(key, "'" + file + "' is not a csc-teleop device plugin: it does not export " +
                       (version_fn == nullptr ? "csc_device_plugin_abi_version" : "csc_device_plugin_get"));
   const std::uint32_t version = version_fn();
-  if (version != CSC_DEVICE_ABI_VERSION)
+  if (version < CSC_DEVICE_ABI_MIN_VERSION || version > CSC_DEVICE_ABI_VERSION)
     cfg.fail(key, "device plugin '" + file + "' was built for device ABI version " + std::to_string(version) +
-                      "; this runtime loads version " + std::to_string(CSC_DEVICE_ABI_VERSION) +
+                      "; this runtime loads versions " + std::to_string(CSC_DEVICE_ABI_MIN_VERSION) + " to " +
+                      std::to_string(CSC_DEVICE_ABI_VERSION) +
                       " (rebuild the driver against this csc-teleop's csc_teleop/device_plugin.h)");
   const csc_device_plugin* t = get_fn();
   if (t == nullptr) cfg.fail(key, "device plugin '" + file + "' returned no function table");
-  if (t->abi_version != CSC_DEVICE_ABI_VERSION || t->struct_size < sizeof(csc_device_plugin))
+  // Members are only appended: a table is complete for its version if it holds that version's
+  // members; the host reads no further than the driver's struct_size.
+  const std::size_t needed = t->abi_version >= 2 ? sizeof(csc_device_plugin) : CSC_DEVICE_PLUGIN_V1_SIZE;
+  if (t->abi_version != version || t->struct_size < needed)
     cfg.fail(key, "device plugin '" + file + "': its function table is of ABI version " +
-                      std::to_string(t->abi_version) + ", " + std::to_string(t->struct_size) + " bytes; expected version " +
-                      std::to_string(CSC_DEVICE_ABI_VERSION) + ", " + std::to_string(sizeof(csc_device_plugin)) +
-                      " bytes");
+                      std::to_string(t->abi_version) + ", " + std::to_string(t->struct_size) +
+                      " bytes; expected version " + std::to_string(version) + " (the library's), " +
+                      std::to_string(needed) + " bytes");
+  DevicePlugin loaded_plugin{file, version, {}};
+  std::memcpy(&loaded_plugin.table, t, std::min<std::size_t>(t->struct_size, sizeof(csc_device_plugin)));
+  if (version < 2) loaded_plugin.table.wait_servo_tick = nullptr;  // absent from a version-1 table
+  loaded_plugin.table.struct_size = static_cast<std::uint32_t>(sizeof(csc_device_plugin));
+  t = &loaded_plugin.table;
   const char* missing = nullptr;
   if (t->create == nullptr) missing = "create";
   else if (t->start == nullptr) missing = "start";
@@ -308,7 +317,7 @@ const DevicePlugin& load_device_plugin(const std::string& name, const config::Se
   else if (t->zero_output == nullptr) missing = "zero_output";
   else if (t->destroy == nullptr) missing = "destroy";
   if (missing) cfg.fail(key, "device plugin '" + file + "' has no '" + missing + "' function");
-  return l.by_path.emplace(file, DevicePlugin{file, t}).first->second;
+  return l.by_path.emplace(file, loaded_plugin).first->second;
 }
 
 namespace {
@@ -319,7 +328,7 @@ namespace {
 class PluginDevice final : public Device {
  public:
   PluginDevice(const DevicePlugin& plugin, csc_device* dev, DeviceInfo info)
-      : plugin_(plugin), t_(*plugin.table), dev_(dev), info_(std::move(info)) {}
+      : plugin_(plugin), t_(plugin.table), dev_(dev), info_(std::move(info)) {}
   ~PluginDevice() override {
     t_.zero_output(dev_);
     if (opened_ && t_.close) t_.close(dev_);
@@ -378,12 +387,30 @@ class PluginDevice final : public Device {
 
   void zero_output() noexcept override { t_.zero_output(dev_); }
 
+  std::int64_t servo_period_ns() const noexcept override { return servo_period_ns_; }
+
+  TickWait wait_servo_tick(std::int64_t timeout_at_ns, ServoTick& tick) noexcept override {
+    if (servo_period_ns_ <= 0) return TickWait::Fault;
+    csc_servo_tick c{};
+    const int rc = t_.wait_servo_tick(dev_, timeout_at_ns, &c);
+    if (rc == CSC_SERVO_TICK) {
+      tick.index = c.index;
+      tick.t_ns = c.t_ns;
+      return TickWait::Tick;
+    }
+    return rc == CSC_SERVO_TIMEOUT ? TickWait::Timeout : TickWait::Fault;
+  }
+
+  /// The servo clock the driver described (0: none, or the table has no wait_servo_tick).
+  void set_servo_period_ns(std::int64_t ns) noexcept { servo_period_ns_ = t_.wait_servo_tick ? ns : 0; }
+
  private:
   const DevicePlugin& plugin_;
   const csc_device_plugin& t_;
   csc_device* dev_;
   DeviceInfo info_;
   bool opened_ = false;
+  std::int64_t servo_period_ns_ = 0;
 };
 
 DeviceInfo info_of(const csc_device_info& c, const csc_device_plugin& t, const config::Section& cfg,
@@ -412,6 +439,9 @@ DeviceInfo info_of(const csc_device_info& c, const csc_device_plugin& t, const c
     i.command_limit[static_cast<std::size_t>(j)] = lim;
   }
   if (c.command_timeout_ns < 0) refuse("command_timeout_ns < 0");
+  if (c.servo_period_ns < 0) refuse("servo_period_ns < 0");
+  if (c.servo_period_ns > 0 && t.wait_servo_tick == nullptr)
+    refuse("servo_period_ns " + std::to_string(c.servo_period_ns) + " without a wait_servo_tick function");
   i.command_timeout_ns = c.command_timeout_ns;
   i.has_force_sensor = c.has_force_sensor != 0;
   i.has_button = c.has_button != 0;
@@ -427,7 +457,7 @@ std::unique_ptr<Device> make_plugin_device(const config::Section& cfg, const Dev
                  "<executable>/../lib/csc_teleop/devices, then the dynamic linker's path) or a path to a .so "
                  "(relative: to the trial file)"});
   const DevicePlugin& plugin = load_device_plugin(name, cfg, "plugin");
-  const csc_device_plugin& t = *plugin.table;
+  const csc_device_plugin& t = plugin.table;
 
   CreateScope scope;
   const HostConfig root{cfg, &scope};
@@ -458,7 +488,9 @@ std::unique_ptr<Device> make_plugin_device(const config::Section& cfg, const Dev
                                           std::to_string(timeout_s) + " s");
       info.command_timeout_ns = ns;
     }
-    out = std::make_unique<PluginDevice>(plugin, dev, std::move(info));
+    auto d = std::make_unique<PluginDevice>(plugin, dev, std::move(info));
+    d->set_servo_period_ns(ci.servo_period_ns);
+    out = std::move(d);
   } catch (...) {
     t.destroy(dev);
     throw;

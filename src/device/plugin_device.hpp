@@ -31,8 +31,11 @@ namespace csc::device {
 
 /// A loaded driver library.
 struct DevicePlugin {
-  std::string path;                       ///< the file dlopen'ed
-  const csc_device_plugin* table = nullptr;
+  std::string path;             ///< the file dlopen'ed
+  std::uint32_t abi_version = 0;  ///< the ABI version the driver was built for
+  /// The driver's table, copied up to its own struct_size; members of later versions than the
+  /// driver's are null (a version-1 driver has no wait_servo_tick).
+  csc_device_plugin table{};
 };
 
 /// The directories searched for `libcsc_device_<name>.so`, in order.

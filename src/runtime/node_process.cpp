@@ -95,6 +95,7 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                rr.memory_locked ? "true" : "false", rr.warnings.size());
   std::fprintf(f,
                "loop:\n  ticks: %llu\n  rate_hz: %.4f\n  period_s: %.9g\n  overruns: %llu\n  overrun_fraction: %.6f\n"
+               "  clock: %s  # loop_clock: timer (clock_nanosleep) or device (the device's servo loop)\n"
                "  missed_deadlines: %llu\n  max_consecutive_overruns: %llu\n  overrun_policy: %s\n"
                "  watchdog_consecutive_overruns: %llu  # runtime.max_consecutive_overruns (0: off)\n"
                "  period_error_us: {p50: %.1f, p99: %.1f, max: %.1f, mean: %.2f}\n"
@@ -103,7 +104,7 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                static_cast<unsigned long long>(ls.ticks), ls.rate_hz(), period_s,
                static_cast<unsigned long long>(ls.overruns),
                ls.ticks ? static_cast<double>(ls.overruns) / static_cast<double>(ls.ticks) : 0.0,
-               static_cast<unsigned long long>(ls.missed_deadlines),
+               node.servo_clock ? "device" : "timer", static_cast<unsigned long long>(ls.missed_deadlines),
                static_cast<unsigned long long>(ls.max_consecutive_overruns), to_string(trial.overrun),
                static_cast<unsigned long long>(trial.max_consecutive_overruns), us(pe.quantile_ns(0.5)),
                us(pe.quantile_ns(0.99)), us(pe.max_ns()), pe.mean_ns() * 1e-3, us(cp.quantile_ns(0.5)),
@@ -457,6 +458,8 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     double estop_t_s = -1;          // trial time of the emergency stop, s (< 0: none in the loop)
     double overrun_stop_t_s = -1;   // trial time the overrun policy or the watchdog stopped the loop
     bool watchdog_tripped = false;
+    double servo_lost_t_s = -1;     // trial time the device's servo clock stopped ticking (< 0: it did not)
+    bool servo_fault = false;       // ... because the driver reported a fault (else: a timeout)
     Fault end_fault = Fault::None;  // the fault that ended (or marked) the run, before the final stop
     if (code == kExitOk) {
       // The control loop, on its own thread with real-time settings.
@@ -472,6 +475,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
                                                                        trial->period_ns, monotonic_ns() + 10'000'000)
                                                 : t0 + trial->loop_phase_ns(node->spec.index);
         PeriodicSchedule sched(first, trial->period_ns, trial->overrun, trial->max_consecutive_overruns);
+        if (node->servo_clock) sched.use_servo_clock(*node->device, node->servo_timeout_ns);
         // Fault injection window on the monotonic clock (inject_busy), or none.
         const auto& inj = node->inject_busy;
         const std::int64_t busy_from = t0 + static_cast<std::int64_t>(inj.from_s * 1e9);
@@ -491,6 +495,13 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
         std::int64_t last_compute = 0;
         while (true) {
           const std::int64_t now = sched.wait();
+          if (sched.servo_lost()) {
+            // The device's servo loop stopped ticking (or failed): zero it and end safely.
+            rt.stop();
+            servo_lost_t_s = static_cast<double>(now - t0) * 1e-9;
+            servo_fault = sched.servo_result() == device::TickWait::Fault;
+            break;
+          }
           if (now >= end || g_signal.load(std::memory_order_relaxed) || stop_cmd.load(std::memory_order_relaxed)) break;
           if (estop.load(std::memory_order_relaxed)) {
             // Emergency stop: zero the device now, record that period (command 0), and end.
@@ -531,6 +542,19 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       for (const auto& w : rr.warnings) log->warn("realtime: {}", w);
       if (g_signal.load() || stop_cmd.load()) code = kExitInterrupted;
       if (end_fault != Fault::None && end_fault != Fault::Stopped) code = kExitSafeStop;
+      if (servo_lost_t_s >= 0) {
+        code = kExitSafeStop;
+        char m[256];
+        if (servo_fault)
+          std::snprintf(m, sizeof m, "device servo clock: the driver reported a fault of its servo loop at t = %.3f s: device zeroed",
+                        servo_lost_t_s);
+        else
+          std::snprintf(m, sizeof m, "device servo clock: no tick for %.3f s (servo_timeout_s) at t = %.3f s: device zeroed",
+                        static_cast<double>(node->servo_timeout_ns) * 1e-9, servo_lost_t_s);
+        log->warn("{}", m);
+        std::lock_guard<std::mutex> l(msg_mu);
+        final_message = m;
+      }
       if (overrun_stop_t_s >= 0) {
         code = kExitSafeStop;
         char m[256];
@@ -572,7 +596,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       msg = final_message;
       if (msg.empty() && end_fault != Fault::None && end_fault != Fault::Stopped) msg = fault_message(rt, *trial);
       // Peer-loss history with the final counts (the status thread may have missed the last change).
-      if (estop_in_wait || estop_t_s >= 0 || overrun_stop_t_s >= 0) {
+      if (estop_in_wait || estop_t_s >= 0 || overrun_stop_t_s >= 0 || servo_lost_t_s >= 0) {
         // the emergency stop's or the loop watchdog's message stands
       } else if (end_fault == Fault::PeerLost) msg = fault_message(rt, *trial);
       else if (end_fault == Fault::None && rt.reengagements() > 0) msg = reengaged_message(rt, *trial);

@@ -22,7 +22,13 @@ PeriodicSchedule::PeriodicSchedule(std::int64_t t0_ns, std::int64_t period_ns, O
                                    std::uint64_t max_consecutive_overruns) noexcept
     : t0_(t0_ns), period_(period_ns), policy_(policy), deadline_(t0_ns), max_consecutive_(max_consecutive_overruns) {}
 
+void PeriodicSchedule::use_servo_clock(device::Device& d, std::int64_t timeout_ns) noexcept {
+  servo_ = &d;
+  servo_timeout_ns_ = timeout_ns;
+}
+
 std::int64_t PeriodicSchedule::wait() noexcept {
+  if (servo_ != nullptr) return wait_servo();
   sleep_until_ns(deadline_);
   wake_ = monotonic_ns();
   stats_.period_error.add(wake_ - deadline_);
@@ -32,8 +38,51 @@ std::int64_t PeriodicSchedule::wait() noexcept {
   return wake_;
 }
 
+std::int64_t PeriodicSchedule::wait_servo() noexcept {
+  device::ServoTick t;
+  while (true) {
+    const std::int64_t timeout_at = (have_tick_ ? last_tick_.t_ns : t0_) + servo_timeout_ns_;
+    servo_result_ = servo_->wait_servo_tick(timeout_at, t);
+    wake_ = monotonic_ns();
+    if (servo_result_ != device::TickWait::Tick) return wake_;
+    if (t.t_ns >= t0_ - period_ / 2) break;  // ticks of the device before the run's start: not ours
+    if (wake_ > t0_ + servo_timeout_ns_) {   // a device whose tick times never reach t0
+      servo_result_ = device::TickWait::Timeout;
+      return wake_;
+    }
+  }
+  // Ticks that came while the loop was busy are gone (the vendor ran them without us).
+  if (have_tick_ && t.index > last_tick_.index + 1) stats_.missed_deadlines += t.index - last_tick_.index - 1;
+  have_tick_ = true;
+  last_tick_ = t;
+  deadline_ = t.t_ns;
+  stats_.period_error.add(wake_ - deadline_);
+  if (stats_.ticks == 0) stats_.first_wake_ns = wake_;
+  stats_.last_wake_ns = wake_;
+  ++stats_.ticks;
+  return wake_;
+}
+
 bool PeriodicSchedule::finish(std::int64_t end_ns) noexcept {
   stats_.compute.add(end_ns - wake_);
+  if (servo_ != nullptr) {
+    // The device's next tick is expected one period after this one; ending later is an overrun
+    // (the ticks it covered are counted as missed by the next wait).
+    if (end_ns > deadline_ + period_) {
+      ++stats_.overruns;
+      ++consecutive_;
+      if (consecutive_ > stats_.max_consecutive_overruns) stats_.max_consecutive_overruns = consecutive_;
+      if (max_consecutive_ > 0 && consecutive_ >= max_consecutive_) {
+        tripped_ = true;
+        return false;
+      }
+      if (policy_ == OverrunPolicy::Stop) return false;
+    } else {
+      consecutive_ = 0;
+    }
+    ++k_;
+    return true;
+  }
   const std::int64_t next = t0_ + static_cast<std::int64_t>(k_ + 1) * period_;
   if (end_ns > next) {
     ++stats_.overruns;

@@ -175,6 +175,32 @@ void resolve_security(transport::SecuritySettings& sec, const std::string& name,
 }
 
 
+/// `loop_clock` and `servo_timeout_s` of node `n`: the device must have a servo loop running at
+/// the trial's period, and the overrun policy must not replay ticks (the vendor ran them).
+void read_loop_clock(const config::Section& ns, TrialNode& n, const Trial& t) {
+  const std::string clock = ns.choice_or(
+      "loop_clock", "timer", {"timer", "device"},
+      {"what paces the loop: timer (the node's clock_nanosleep) or device (the device's own servo loop: an "
+       "OpenHaptics scheduler callback, a HIL task; offline csc-sim ignores it)"});
+  n.servo_clock = clock == "device";
+  const double timeout_s = ns.number_or(
+      "servo_timeout_s", 0.05,
+      {"s", 0, 10, true, "with loop_clock device: no servo tick for this long stops the node (safe state)"});
+  n.servo_timeout_ns = static_cast<std::int64_t>(std::llround(timeout_s * 1e9));
+  if (!n.servo_clock) return;
+  const std::int64_t servo = n.device->servo_period_ns();
+  if (servo <= 0)
+    ns.fail("loop_clock", "the device (type " + n.device->info().type +
+                              ") has no servo loop of its own to pace the node; use loop_clock: timer");
+  if (servo != t.period_ns)
+    ns.fail("loop_clock", "the device's servo loop runs every " + std::to_string(servo) + " ns, the trial's period is " +
+                              std::to_string(t.period_ns) + " ns");
+  if (t.overrun == OverrunPolicy::CatchUp)
+    ns.fail("loop_clock", "runtime.overrun_policy catch_up cannot replay the device's servo ticks; use skip or stop");
+  if (n.servo_timeout_ns <= t.period_ns)
+    ns.fail("servo_timeout_s", "must exceed the period (" + g17(static_cast<double>(t.period_ns) * 1e-9) + " s)");
+}
+
 /// Puts `n` into its process group: the one its `process:` key names (checked to agree on
 /// host and network), else one per node, or per host and network settings with
 /// runtime.processes: per_host.
@@ -399,6 +425,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
           b->number("extra_us", {"us", 0, 1e6, false, "busy-wait added after each tick (≥ the period: every tick overruns)"}) *
           1e3);
     }
+    read_loop_clock(ns, n, *t);
     if (auto l = ns.optional_section("limits", {"motion limits of the node's device (every joint): safe state beyond them"})) {
       MotionLimits& ml = n.spec.motion_limits;
       ml.velocity = l->number_or("velocity", 0, {"rad/s or m/s", 0, 1e6, false, "|velocity| limit (0: none)"});

@@ -36,6 +36,11 @@ struct TrialNode {
     double from_s = 0, for_s = 0;  ///< trial time window, s
     std::int64_t extra_ns = 0;     ///< busy time added to each tick, ns
   } inject_busy;
+  /// `loop_clock: device`: the loop is paced by the device's own servo loop (a vendor scheduler
+  /// callback, a HIL task) instead of the node's timer; false: the timer (default).
+  bool servo_clock = false;
+  /// With the servo clock: no tick for this long stops the node safely (`servo_timeout_s`).
+  std::int64_t servo_timeout_ns = 0;
 };
 
 /// Nodes that run in one process, sharing one DDS participant (one sender thread, local

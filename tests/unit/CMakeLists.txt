@@ -17,4 +17,5 @@ foreach(src ${_unit_tests})
   endif()
 endforeach()
 # The plugin tests load the in-tree driver plugins and spawn nodes.
-add_dependencies(test_rt_device_plugins csc_device_omni_sim csc_device_qube_servo2_sim csc-sim csc-slave)
+add_dependencies(test_rt_device_plugins csc_device_omni_sim csc_device_qube_servo2_sim csc_device_geomagic_touch
+  csc_device_quanser_qube_servo2 csc_fake_hd csc_fake_hil csc-sim csc-slave csc-master csc-operator)

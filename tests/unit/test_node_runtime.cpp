@@ -12,6 +12,7 @@
 #include "config/value.hpp"
 #include "runtime/clock.hpp"
 #include "runtime/node_runtime.hpp"
+#include "runtime/periodic_loop.hpp"
 #include "runtime/trial.hpp"
 #include "support/reference.hpp"
 #include "transport/inprocess.hpp"
@@ -581,6 +582,93 @@ TEST(PeriodicSchedule, WatchdogStopsAfterNConsecutiveOverrunsOnly) {
   stop.wait();
   EXPECT_FALSE(stop.finish(stop.deadline_ns() + 3 * kPeriod));
   EXPECT_FALSE(stop.watchdog_tripped());
+}
+
+// A device whose servo loop is a script: tick i (index idx[i]) at time t[i]; after the script
+// it times out (or reports a fault).
+class ScriptedServo final : public device::Device {
+ public:
+  ScriptedServo(std::vector<device::ServoTick> ticks, device::TickWait after) : ticks_(std::move(ticks)), after_(after) {
+    info_.type = "scripted_servo";
+  }
+  const device::DeviceInfo& info() const noexcept override { return info_; }
+  void start(std::int64_t) override {}
+  void read(std::int64_t, device::DeviceState&) noexcept override {}
+  void write(std::int64_t, const double*) noexcept override {}
+  void zero_output() noexcept override {}
+  std::int64_t servo_period_ns() const noexcept override { return 1'000'000; }
+  device::TickWait wait_servo_tick(std::int64_t timeout_at_ns, device::ServoTick& t) noexcept override {
+    timeouts.push_back(timeout_at_ns);
+    if (next_ >= ticks_.size()) return after_;
+    t = ticks_[next_++];
+    return device::TickWait::Tick;
+  }
+  std::vector<std::int64_t> timeouts;  // the timeout each wait was given
+
+ private:
+  device::DeviceInfo info_;
+  std::vector<device::ServoTick> ticks_;
+  std::size_t next_ = 0;
+  device::TickWait after_;
+};
+
+// PeriodicSchedule paced by a device's servo clock (loop_clock: device): each tick's deadline
+// is the device's tick time, ticks before the schedule's start are not the run's, a jump of the
+// tick index counts the ticks the loop missed, an overrun is a tick that ends after the next
+// device tick is due, and a device that stops ticking (timeout, fault) ends the loop
+// (servo_lost) — with the timeout measured from the last tick.
+TEST(PeriodicSchedule, AServoClockPacesTheLoopAndItsSilenceStopsIt) {
+  using runtime::OverrunPolicy;
+  using runtime::PeriodicSchedule;
+  constexpr std::int64_t kPeriod = 1'000'000, kTimeout = 20'000'000;
+  // In the future: the scripted device does not sleep, and ticks before t0 are skipped only
+  // while the clock has not passed t0 + the timeout.
+  const std::int64_t t0 = runtime::monotonic_ns() + 10'000'000'000;
+  // Two ticks before t0 (skipped), then 1, 2, 3, 6 (ticks 4 and 5 missed), 7.
+  std::vector<device::ServoTick> script = {{1, t0 - 2 * kPeriod}, {2, t0 - kPeriod}, {3, t0}, {4, t0 + kPeriod},
+                                           {5, t0 + 2 * kPeriod}, {8, t0 + 5 * kPeriod}, {9, t0 + 6 * kPeriod}};
+  ScriptedServo dev(script, device::TickWait::Timeout);
+  PeriodicSchedule s(t0, kPeriod, OverrunPolicy::Skip, 0);
+  s.use_servo_clock(dev, kTimeout);
+  EXPECT_TRUE(s.servo_paced());
+  std::vector<std::int64_t> deadlines;
+  for (int i = 0; i < 5; ++i) {
+    s.wait();
+    ASSERT_FALSE(s.servo_lost()) << "tick " << i;
+    deadlines.push_back(s.deadline_ns());
+    // The third tick overruns (ends 1.5 periods after its tick); the others are on time.
+    ASSERT_TRUE(s.finish(s.deadline_ns() + (i == 2 ? 3 * kPeriod / 2 : kPeriod / 4)));
+  }
+  EXPECT_EQ(deadlines, (std::vector<std::int64_t>{t0, t0 + kPeriod, t0 + 2 * kPeriod, t0 + 5 * kPeriod, t0 + 6 * kPeriod}));
+  EXPECT_EQ(s.stats().ticks, 5u);
+  EXPECT_EQ(s.stats().missed_deadlines, 2u) << "index 5 → 8: two device ticks the loop never saw";
+  EXPECT_EQ(s.stats().overruns, 1u);
+  // The first waits time out relative to t0, later ones relative to the last tick.
+  ASSERT_GE(dev.timeouts.size(), 7u);
+  EXPECT_EQ(dev.timeouts[0], t0 + kTimeout);
+  EXPECT_EQ(dev.timeouts[2], t0 + kTimeout) << "the skipped ticks are no tick of the run: still relative to t0";
+  EXPECT_EQ(dev.timeouts[4], t0 + kPeriod + kTimeout) << "relative to the last tick";
+  EXPECT_EQ(dev.timeouts[6], t0 + 5 * kPeriod + kTimeout);
+  // The script ends: the next wait gets no tick and the loop must stop.
+  s.wait();
+  EXPECT_TRUE(s.servo_lost());
+  EXPECT_EQ(s.servo_result(), device::TickWait::Timeout);
+  EXPECT_EQ(dev.timeouts.back(), t0 + 6 * kPeriod + kTimeout);
+
+  // A fault of the servo loop is reported as such; the Stop policy stops at an overrun.
+  ScriptedServo faulty({{1, t0}}, device::TickWait::Fault);
+  PeriodicSchedule f(t0, kPeriod, OverrunPolicy::Stop, 0);
+  f.use_servo_clock(faulty, kTimeout);
+  f.wait();
+  ASSERT_FALSE(f.servo_lost());
+  EXPECT_FALSE(f.finish(f.deadline_ns() + 2 * kPeriod)) << "overrun under the stop policy";
+  f.wait();
+  EXPECT_EQ(f.servo_result(), device::TickWait::Fault);
+  // Positive control: the timer-paced schedule knows no servo loss.
+  PeriodicSchedule timer(runtime::monotonic_ns() - 1'000'000'000, kPeriod, OverrunPolicy::Skip, 0);
+  timer.wait();
+  EXPECT_FALSE(timer.servo_paced());
+  EXPECT_FALSE(timer.servo_lost());
 }
 
 // Send faults (NodeSpec::send_faults) against the receiver's input checks, on the in-process

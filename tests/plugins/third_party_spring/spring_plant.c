@@ -19,6 +19,15 @@
 #ifndef SPRING_REPORTED_ABI
 #define SPRING_REPORTED_ABI CSC_DEVICE_ABI_VERSION
 #endif
+/* SPRING_AS_ABI1: the table a driver built against version 1 of the header exports (no
+ * servo clock member, the shorter struct_size): the host must still load it. */
+#ifdef SPRING_AS_ABI1
+#define SPRING_TABLE_ABI 1u
+#define SPRING_TABLE_SIZE CSC_DEVICE_PLUGIN_V1_SIZE
+#else
+#define SPRING_TABLE_ABI CSC_DEVICE_ABI_VERSION
+#define SPRING_TABLE_SIZE sizeof(csc_device_plugin)
+#endif
 
 struct csc_device {
   double m, k, b, limit, x0;
@@ -62,7 +71,8 @@ static csc_device* spring_create(const csc_host_api* host, const csc_config* cfg
     snprintf(error, capacity, "out of memory");
     return NULL;
   }
-  if (host->abi_version != CSC_DEVICE_ABI_VERSION || host->struct_size < sizeof(csc_host_api)) {
+  /* A host of this version or later: members are only ever appended. */
+  if (host->abi_version < SPRING_TABLE_ABI || host->struct_size < sizeof(csc_host_api)) {
     snprintf(error, capacity, "host speaks device ABI %u", (unsigned)host->abi_version);
     free(d);
     return NULL;
@@ -152,9 +162,10 @@ static void spring_close(csc_device* d) { d->u = 0.0; }
 static void spring_destroy(csc_device* d) { free(d); }
 
 static const csc_device_plugin kTable = {
-    CSC_DEVICE_ABI_VERSION, sizeof(csc_device_plugin), "spring_plant",
+    SPRING_TABLE_ABI, SPRING_TABLE_SIZE, "spring_plant",
     "third-party example: mass-spring-damper plant in C", spring_create, spring_open, spring_start, spring_read,
-    spring_write, spring_zero, spring_set_timeout, spring_close, spring_destroy};
+    spring_write, spring_zero, spring_set_timeout, spring_close, spring_destroy,
+    NULL /* wait_servo_tick: no servo loop of its own (the node's timer paces it) */};
 
 CSC_DEVICE_PLUGIN_EXPORT uint32_t csc_device_plugin_abi_version(void) { return SPRING_REPORTED_ABI; }
 CSC_DEVICE_PLUGIN_EXPORT const csc_device_plugin* csc_device_plugin_get(void) { return &kTable; }

@@ -1,0 +1,61 @@
+// csc-teleop — a vendor's shared library loaded at run time by an in-tree driver plugin
+// (OpenHaptics' libHD.so, Quanser's libhil.so), the way CHAI3D loads the Phantom's: the
+// driver builds and installs on every machine, and the library is needed only where the device
+// is opened. The calls are declared by the driver itself from the vendor's documented
+// prototypes; no vendor header is needed to build.
+#pragma once
+
+#include <dlfcn.h>
+
+#include <stdexcept>
+#include <string>
+
+namespace csc::device::vendor {
+
+/// A dlopen'ed vendor library. Never dlclosed: the vendor may keep threads running code from
+/// it until the process ends (OpenHaptics' scheduler, a HIL task's driver).
+class Library {
+ public:
+  /// Loads `file` (a name for the dynamic linker's search, or a path). `what` names the library
+  /// in errors ("the OpenHaptics HD library"), `hint` says how to get it. Throws
+  /// std::runtime_error with dlopen's reason.
+  Library(const std::string& file, const std::string& what, const std::string& hint) : file_(file), what_(what) {
+    dlerror();
+    handle_ = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (handle_ == nullptr) {
+      const char* why = dlerror();
+      throw std::runtime_error("cannot load " + what + " '" + file + "': " + (why ? why : "dlopen failed") + " (" + hint +
+                               ")");
+    }
+  }
+  Library(const Library&) = delete;
+  Library& operator=(const Library&) = delete;
+
+  /// The function `name` of the library (or of a library it depends on, as dlsym searches
+  /// them), as a pointer of type F. Throws when the library has none: not the vendor's library.
+  template <class F>
+  F function(const char* name) const {
+    dlerror();
+    void* p = dlsym(handle_, name);
+    if (p == nullptr)
+      throw std::runtime_error("'" + file_ + "' has no function " + name + ": it is not " + what_ +
+                               " this driver was written for");
+    return reinterpret_cast<F>(p);
+  }
+
+  /// Like function(), but null when absent (an optional call).
+  template <class F>
+  F optional_function(const char* name) const noexcept {
+    dlerror();
+    return reinterpret_cast<F>(dlsym(handle_, name));
+  }
+
+  /// The file given to dlopen.
+  const std::string& file() const noexcept { return file_; }
+
+ private:
+  std::string file_, what_;
+  void* handle_ = nullptr;
+};
+
+}  // namespace csc::device::vendor
