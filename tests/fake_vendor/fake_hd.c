@@ -25,6 +25,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "call_log.h"
+
 #define EXPORT __attribute__((visibility("default")))
 
 typedef unsigned int HHD;
@@ -46,8 +48,6 @@ typedef HDCallbackCode (*HDSchedulerCallback)(void*);
 #define HD_COMM_ERROR 0x0201
 #define HD_ILLEGAL_END 0x0205
 
-static FILE* g_log;
-static pthread_mutex_t g_log_mu = PTHREAD_MUTEX_INITIALIZER;
 static HDErrorInfo g_error;
 static HDulong g_rate = 1000;
 static HDSchedulerCallback g_cb;
@@ -59,32 +59,6 @@ static int g_in_frame;
 static double g_force[3];
 static int g_force_set;
 
-/* The log file $CSC_FAKE_VENDOR_LOG names now (a test may change it between devices). */
-static char g_log_path[1024];
-static void reopen_log(void) {
-  const char* path = getenv("CSC_FAKE_VENDOR_LOG");
-  if (path == NULL) path = "";
-  if (g_log != NULL && strcmp(path, g_log_path) == 0) return;
-  if (g_log != NULL) fclose(g_log);
-  g_log = NULL;
-  snprintf(g_log_path, sizeof g_log_path, "%s", path);
-  if (path[0] != 0) g_log = fopen(path, "a");
-}
-
-static void record(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-static void record(const char* fmt, ...) {
-  pthread_mutex_lock(&g_log_mu);
-  reopen_log();
-  if (g_log != NULL) {
-    va_list ap;
-    va_start(ap, fmt);
-    vfprintf(g_log, fmt, ap);
-    va_end(ap);
-    fputc('\n', g_log);
-    fflush(g_log);
-  }
-  pthread_mutex_unlock(&g_log_mu);
-}
 
 static void set_error(HDerror code, int internal) {
   g_error.errorCode = code;

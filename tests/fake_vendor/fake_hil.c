@@ -25,6 +25,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "call_log.h"
+
 #define EXPORT __attribute__((visibility("default")))
 #define COUNTS_PER_S_PER_V 100.0
 #define FAKE_ERROR_NO_BOARD (-1234)
@@ -43,7 +45,6 @@ struct tag_task {
   long long start_ns, period_ns, k;
 };
 
-static FILE* g_log;
 static struct tag_card g_card;
 static struct tag_task g_task;
 static double g_voltage, g_counts, g_expire_V;
@@ -51,29 +52,6 @@ static int g_amp, g_expire_digital;
 static long long g_last_ns, g_wd_reload_ns, g_wd_timeout_ns;
 static int g_wd_running, g_wd_expired;
 
-/* The log file $CSC_FAKE_VENDOR_LOG names now (a test may change it between devices). */
-static char g_log_path[1024];
-static void reopen_log(void) {
-  const char* path = getenv("CSC_FAKE_VENDOR_LOG");
-  if (path == NULL) path = "";
-  if (g_log != NULL && strcmp(path, g_log_path) == 0) return;
-  if (g_log != NULL) fclose(g_log);
-  g_log = NULL;
-  snprintf(g_log_path, sizeof g_log_path, "%s", path);
-  if (path[0] != 0) g_log = fopen(path, "a");
-}
-
-static void record(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-static void record(const char* fmt, ...) {
-  reopen_log();
-  if (g_log == NULL) return;
-  va_list ap;
-  va_start(ap, fmt);
-  vfprintf(g_log, fmt, ap);
-  va_end(ap);
-  fputc('\n', g_log);
-  fflush(g_log);
-}
 
 static long long now_ns(void) {
   struct timespec t;
