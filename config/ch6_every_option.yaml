@@ -40,7 +40,7 @@ safety:
   reengage_hold_s: 0.25           # ... once its samples have flowed this long ...
   reengage_ramp_s: 1.0            # ... by ramping the coupling in over this
   allow_unstable_design: false
-  delay_guard: {band_s: 0.1, hold_s: 0.1}  # safe state when a link's measured delay leaves design ± band
+  delay_guard: {band_s: 0.1, hold_s: 0.1, action: safe_state, max_redesigns: 3}  # outside design ± band: safe state (or redesign)
 
 network:                          # loopback only: list the host's addresses and peers to leave it
   backend: fastdds

@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
     std::printf("%s", csc::runtime::format_trial_summary(*trial, output).c_str());
     std::printf("simulated %.3f s (%llu periods) in %.3f s wall: %.1fx real time\n", res.simulated_s,
                 static_cast<unsigned long long>(res.ticks), res.wall_s, res.simulated_s / std::max(res.wall_s, 1e-9));
+    for (const auto& r : res.redesigns) std::printf("%s\n", r.c_str());
     for (const auto& f : res.faults) std::printf("safe state: %s\n", f.c_str());
     if (plot) {
       const std::string cmd = std::string("'") + CSC_PLOT_SCRIPT + "' '" + output + "'";

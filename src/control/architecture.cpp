@@ -1,5 +1,7 @@
 #include "control/architecture.hpp"
 
+#include <stdexcept>
+
 #include "control/csc_bilateral_arch.hpp"
 
 // Every architecture lives in control/architectures/<name>.{hpp,cpp} and declares
@@ -51,6 +53,10 @@ const std::vector<Entry>& entries() {
   return e;
 }
 }  // namespace
+
+std::unique_ptr<NodeLaw> Architecture::law_for_delay(const std::string& /*role*/, double /*T_s*/) const {
+  throw std::logic_error("architecture " + name() + " cannot re-design its gains for a measured delay");
+}
 
 std::unique_ptr<Architecture> make_architecture(const std::string& name) {
   for (const auto& e : entries())

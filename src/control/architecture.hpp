@@ -113,6 +113,17 @@ class Architecture {
   /// Nominal plant model of a node (what a device configured with `plant: nominal` uses),
   /// or nullptr when it has none. `role` is a node name as in make_law.
   virtual const model::JointModel* nominal_model(const std::string& role) const = 0;
+  /// True when law_for_delay can re-design this architecture's gains for another delay (the
+  /// delay guard's action `redesign`).
+  virtual bool supports_redesign() const { return false; }
+  /// The links whose delay law_for_delay's T_s is (the others keep their design delay).
+  virtual std::vector<std::string> redesign_links() const { return {}; }
+  /// The law of node `role` with gains designed for the one-way delay `T_s` on every delayed
+  /// link, the rest of the design unchanged; nullptr when the role's law does not depend on
+  /// the delay (the operator's). Not real-time. Throws design::DesignError when the design
+  /// conditions have no solution for T_s or its true delayed loop is not stable there, and
+  /// std::logic_error when the architecture cannot re-design.
+  virtual std::unique_ptr<NodeLaw> law_for_delay(const std::string& role, double T_s) const;
 };
 
 /// Creates an architecture by name; nullptr if unknown.

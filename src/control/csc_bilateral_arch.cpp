@@ -132,6 +132,27 @@ std::unique_ptr<NodeLaw> CscBilateralArchitecture::make_law(const std::string& r
   node.fail_here("csc_bilateral has no role '" + role + "'");
 }
 
+std::unique_ptr<NodeLaw> CscBilateralArchitecture::law_for_delay(const std::string& role, double T_s) const {
+  if (!supports_redesign()) return Architecture::law_for_delay(role, T_s);
+  if (role == "operator") return nullptr;  // the operator's law has no delay-dependent gain
+  design::CscBilateralParams P = params_;
+  P.T = T_s;
+  if (p_full_reflection_) P.p = design::full_reflection_pole(P.master.b, P.k_f * P.k_e, T_s);
+  const design::CscBilateralDesign d = design::design_csc_bilateral(P);  // Theorem 6.2 at T_s
+  const CscMasterLaw m = make_master_law(P, d.gains);
+  const CscSlaveLaw s = make_slave_law(P, d.gains);
+  // The true delayed loop at T_s both ways must be stable (the runtime laws probed, as analyse()).
+  const BilateralLoop loop = build_bilateral_loop(m, s, P.master, P.slave, P.k_e, P.b_e, T_s, T_s);
+  DesignReport r;
+  analyse_loop(loop.system, false, r);
+  if (r.truly_unstable || r.delayed_verdict != "stable")
+    throw design::DesignError("the gains re-designed for T = " + g17(T_s) + " s give a loop that is not stable there (" +
+                              r.delayed_verdict + ", spectral abscissa " + g17(r.spectral_abscissa) + " 1/s)");
+  if (role == "master") return std::make_unique<CscMasterNodeLaw>(m);
+  if (role == "slave") return std::make_unique<CscSlaveNodeLaw>(s);
+  throw std::logic_error("csc_bilateral has no role '" + role + "'");
+}
+
 std::string CscBilateralArchitecture::canonical() const {
   const auto& P = params_;
   const auto& g = design_.gains;

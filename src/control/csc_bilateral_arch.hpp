@@ -22,6 +22,13 @@ class CscBilateralArchitecture final : public Architecture {
   std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
   std::string canonical() const override;
   const model::JointModel* nominal_model(const std::string& role) const override;
+  /// Re-designs from the design keys (not when design.gains were given explicitly).
+  bool supports_redesign() const override { return !gains_given_; }
+  /// master_to_slave and slave_to_master (T of Theorem 6.2); the operator's links have none.
+  std::vector<std::string> redesign_links() const override { return {"master_to_slave", "slave_to_master"}; }
+  /// Theorem 6.2 solved again with T = T_s (and p again when p is full_reflection); refused
+  /// when the true delayed loop at T_s both ways is not stable.
+  std::unique_ptr<NodeLaw> law_for_delay(const std::string& role, double T_s) const override;
 
   const design::CscBilateralParams& params() const noexcept { return params_; }
   const design::CscBilateralDesign& design() const noexcept { return design_; }
@@ -41,6 +48,8 @@ class CscMasterNodeLaw final : public NodeLaw {
   explicit CscMasterNodeLaw(const CscMasterLaw& law) : law_(law) {}
   std::vector<std::string> record_columns() const override;
   void step(LawStep& io) noexcept override;
+  /// The law's gains and model.
+  const CscMasterLaw& law() const noexcept { return law_; }
 
  private:
   CscMasterLaw law_;
@@ -53,6 +62,8 @@ class CscSlaveNodeLaw final : public NodeLaw {
   explicit CscSlaveNodeLaw(const CscSlaveLaw& law) : law_(law) {}
   std::vector<std::string> record_columns() const override;
   void step(LawStep& io) noexcept override;
+  /// The law's gains and model.
+  const CscSlaveLaw& law() const noexcept { return law_; }
 
  private:
   CscSlaveLaw law_;

@@ -14,10 +14,12 @@
 #include <algorithm>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "config/value.hpp"
 #include "runtime/clock.hpp"
+#include "runtime/delay_redesign.hpp"
 #include "runtime/network_transport.hpp"
 #include "runtime/node_runtime.hpp"
 #include "runtime/periodic_loop.hpp"
@@ -91,6 +93,9 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
                node.name.c_str(), node.role.c_str(), trial.id.c_str(), fingerprint_hex(trial.fingerprint).c_str(),
                static_cast<unsigned long long>(node.spec.incarnation), exit_code);
   std::fprintf(f, "fault: \"%s\"\nmessage: \"%s\"\n", to_string(fault), message.c_str());
+  std::fprintf(f, "delay_redesigns: {count: %llu, delay_s: %.9g, at_s: %.9g}  # safety.delay_guard.action redesign\n",
+               static_cast<unsigned long long>(rt.redesigns()), static_cast<double>(rt.redesign_delay_ns()) * 1e-9,
+               static_cast<double>(rt.redesign_at_ns()) * 1e-9);
   std::fprintf(f, "realtime: {sched_fifo: %s, memory_locked: %s, warnings: %zu}\n", rr.fifo ? "true" : "false",
                rr.memory_locked ? "true" : "false", rr.warnings.size());
   std::fprintf(f,
@@ -209,8 +214,13 @@ std::string fault_message(const NodeRuntime& rt, const Trial& trial) {
                     "(safety.delay_guard); device command ramped to zero in %.0f ms",
                     in.name.c_str(), in.peer.c_str(), rt.fault_value() * 1e3, msec(in.design_delay_ns),
                     msec(trial.safety.delay_band_ns), msec(trial.safety.delay_hold_ns), msec(trial.safety.ramp_down_ns));
-      return b;
+      return std::string(b) + (trial.safety.redesign && rt.redesigns() < static_cast<std::uint64_t>(trial.safety.max_redesigns)
+                                   ? "; re-designing the gains for it (safety.delay_guard.action redesign)"
+                                   : "");
     }
+    case Fault::Redesigning:
+      return "delay guard: command ramped to zero in " + std::to_string(static_cast<int>(msec(trial.safety.ramp_down_ns))) +
+             " ms to switch to gains re-designed for the measured delay (safety.delay_guard.action redesign)";
     case Fault::MotionLimit: {
       const auto& ml = rt.spec().motion_limits;
       char b[320];
@@ -273,6 +283,8 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     std::string estop_by;  // who sent the emergency stop, and why (under estop_mu)
     std::string final_message;  // what the status reports and the summary keeps (under msg_mu)
     std::mutex msg_mu;
+    std::vector<RedesignPlan> redesign_inbox;  // plans received, not yet applied (under redesign_mu)
+    std::mutex redesign_mu;
     auto control = transport->make_control_channel(node->name);
     control->on_status([&](const transport::NodeStatus& s, std::int64_t arrival) {
       if (s.node == node->name) return;
@@ -291,6 +303,13 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
         start_at.compare_exchange_strong(expected, arrival + c.start_delay_ns);
       } else if (c.kind == transport::CommandKind::Stop) {
         stop_cmd.store(true);
+      } else if (c.kind == transport::CommandKind::Redesign) {
+        RedesignPlan p;
+        p.delay_ns = c.start_delay_ns;
+        p.at_trial_ns = c.stamp_ns;
+        p.by = c.reason;
+        std::lock_guard<std::mutex> l(redesign_mu);
+        redesign_inbox.push_back(p);  // applied by the status thread (a design takes ms)
       } else {
         std::string by;
         {
@@ -327,8 +346,62 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       st.fingerprint = trial->fingerprint;
       st.incarnation = node->spec.incarnation;
       Fault reported = Fault::None;
-      std::uint64_t losses_seen = 0, reengaged_seen = 0;
+      std::uint64_t losses_seen = 0, reengaged_seen = 0, redesigns_seen = 0;
+      std::int64_t last_trip = -1;
+      std::optional<RedesignPlan> outgoing;  // our own plan, resent until its switch time
+      std::vector<RedesignPlan> applied;
       while (status_run.load()) {
+        // Delay guard, action redesign: propose a plan when our guard tripped, resend ours until
+        // its switch, apply every plan once (ours too).
+        {
+          const std::int64_t t0r = t0_for_status.load();
+          const std::int64_t now_trial = t0r ? monotonic_ns() - t0r : 0;
+          if (t0r)
+            if (auto p = propose_redesign(*trial, *node, rt, now_trial, last_trip)) {
+              outgoing = p;
+              std::lock_guard<std::mutex> l(redesign_mu);
+              redesign_inbox.push_back(*p);
+            }
+          if (outgoing && now_trial < outgoing->at_trial_ns) {
+            transport::TrialCommand c;
+            c.from = node->name;
+            c.kind = transport::CommandKind::Redesign;
+            c.fingerprint = trial->fingerprint;
+            c.stamp_ns = outgoing->at_trial_ns;
+            c.start_delay_ns = outgoing->delay_ns;
+            c.reason = outgoing->by;
+            control->send_command(c);
+          }
+          std::vector<RedesignPlan> inbox;
+          {
+            std::lock_guard<std::mutex> l(redesign_mu);
+            inbox.swap(redesign_inbox);
+          }
+          for (const auto& p : inbox) {
+            if (std::find(applied.begin(), applied.end(), p) != applied.end()) continue;
+            applied.push_back(p);
+            try {
+              log->warn("{}", apply_redesign(*trial, *node, rt, p));
+            } catch (const std::exception& e) {  // design::DesignError: no stable design
+              const std::string m = "delay guard: no re-design for T = " + std::to_string(static_cast<double>(p.delay_ns) * 1e-6) +
+                                    " ms (" + p.by + "): " + e.what() + "; the node stays in its safe state";
+              log->error("{}", m);
+              std::lock_guard<std::mutex> l(msg_mu);
+              final_message = m;
+            }
+          }
+          if (rt.redesigns() != redesigns_seen) {
+            redesigns_seen = rt.redesigns();
+            char m[200];
+            std::snprintf(m, sizeof m, "delay guard: running the gains re-designed for T = %.1f ms since t = %.3f s",
+                          static_cast<double>(rt.redesign_delay_ns()) * 1e-6,
+                          static_cast<double>(rt.redesign_at_ns()) * 1e-9);
+            log->info("{}", m);
+            reported = Fault::None;
+            std::lock_guard<std::mutex> l(msg_mu);
+            final_message = m;
+          }
+        }
         st.state = state.load();
         st.stamp_ns = monotonic_ns();
         const std::int64_t t0 = t0_for_status.load();

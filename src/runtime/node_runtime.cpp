@@ -18,15 +18,16 @@ const char* to_string(Fault f) noexcept {
     case Fault::Stopped: return "stopped";
     case Fault::DelayOutOfBand: return "delay out of band";
     case Fault::MotionLimit: return "motion limit";
+    case Fault::Redesigning: return "re-designing";
   }
   return "?";
 }
 
 NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw& law, transport::Transport& transport)
-    : spec_(std::move(spec)), device_(device), law_(law) {
+    : spec_(std::move(spec)), device_(device), law_(&law) {
   if (spec_.inputs.size() > control::kMaxPorts || spec_.outputs.size() > control::kMaxPorts)
     throw std::invalid_argument("node " + spec_.name + ": too many ports");
-  law_columns_ = static_cast<int>(law_.record_columns().size());
+  law_columns_ = static_cast<int>(law_->record_columns().size());
   if (law_columns_ > control::kMaxLawColumns) throw std::invalid_argument("node " + spec_.name + ": too many law columns");
   const double rate_hz = 1e9 / static_cast<double>(spec_.period_ns);
   auto topic_spec = [&](const std::string& topic, transport::StreamKind kind) {
@@ -74,7 +75,7 @@ std::vector<std::string> NodeRuntime::record_columns() const {
     c.push_back(in.spec.name + "_latency_ms");
     c.push_back(in.spec.name + "_rtt_ms");
   }
-  for (const auto& l : law_.record_columns()) c.push_back(l);
+  for (const auto& l : law_->record_columns()) c.push_back(l);
   return c;
 }
 
@@ -107,6 +108,20 @@ void NodeRuntime::reset_inputs(std::int64_t t0_ns) {
   fault_rng_ = transport::DelayRandom(spec_.send_faults.seed + 0x9E3779B97F4A7C15ull * (spec_.index + 1ull));
   send_fault_counters_ = {};
   for (auto& out : outputs_) out.holding = false;
+}
+
+bool NodeRuntime::schedule_redesign(std::unique_ptr<control::NodeLaw> law, std::int64_t delay_ns,
+                                    std::int64_t at_trial_ns) {
+  std::lock_guard<std::mutex> l(laws_mu_);
+  if (pending_.load(std::memory_order_acquire)) return false;
+  if (law && static_cast<int>(law->record_columns().size()) != law_columns_)
+    throw std::invalid_argument("node " + spec_.name + ": a re-designed law must record the same columns");
+  pending_law_ = law.get();
+  if (law) laws_.push_back(std::move(law));
+  pending_delay_ns_ = delay_ns;
+  pending_at_ns_ = at_trial_ns;
+  pending_.store(true, std::memory_order_release);
+  return true;
 }
 
 void NodeRuntime::start(std::int64_t t0_ns) {
@@ -177,6 +192,7 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
 
 void NodeRuntime::enter_fault(Fault f, int input) noexcept {
   if (fault_.load(std::memory_order_relaxed) != Fault::None) return;  // first fault wins
+  fault_since_ns_.store(fault_t_ns_, std::memory_order_release);
   fault_input_.store(input, std::memory_order_release);
   fault_.store(f, std::memory_order_release);
 }
@@ -243,6 +259,35 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     }
   }
 
+  // A re-design pending: ramp to the safe state first, then switch at the planned time once
+  // the command is at zero (the laws of every node switch at the same trial time).
+  if (pending_.load(std::memory_order_acquire)) {
+    const Fault f = fault_.load(std::memory_order_relaxed);
+    if (f == Fault::None) {
+      fault_t_ns_ = now_ns;
+      fault_gain_ = gain_;
+      enter_fault(Fault::Redesigning, -1);
+    } else if (now_ns - t0_ns_ >= pending_at_ns_ &&
+               ((f != Fault::DelayOutOfBand && f != Fault::Redesigning) || now_ns - fault_t_ns_ >= spec_.safety.ramp_down_ns)) {
+      if (pending_law_ != nullptr) law_ = pending_law_;
+      for (std::size_t i = 0; i < inputs_.size(); ++i) {
+        Input& in = inputs_[i];
+        if (in.spec.redesigned_link) in.spec.design_delay_ns = spec_.inputs[i].design_delay_ns = pending_delay_ns_;
+        in.out_of_band_since_ns = -1;
+      }
+      redesign_delay_ns_.store(pending_delay_ns_, std::memory_order_relaxed);
+      redesign_at_ns_.store(now_ns - t0_ns_, std::memory_order_relaxed);
+      redesigns_.fetch_add(1, std::memory_order_release);
+      if (f == Fault::DelayOutOfBand || f == Fault::Redesigning) {
+        fault_input_.store(-1, std::memory_order_release);
+        fault_.store(Fault::None, std::memory_order_release);
+        engage_ = Engage::RampIn;
+        rampin_t_ns_ = now_ns;
+      }
+      pending_.store(false, std::memory_order_release);
+    }
+  }
+
   device_.read(now_ns, state_);
   if (spec_.motion_limits.active() && fault_.load(std::memory_order_relaxed) == Fault::None) {
     const MotionLimits& ml = spec_.motion_limits;
@@ -268,7 +313,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     enter_fault(Fault::DeviceFault, -1);
   }
   step_.device = &state_;
-  law_.step(step_);
+  law_->step(step_);
 
   const int dof = device_.info().dof;
   auto& cmd = step_.command;
@@ -331,6 +376,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     case Fault::PeerLost:
     case Fault::DeviceFault:
     case Fault::DelayOutOfBand:
+    case Fault::Redesigning:
     case Fault::MotionLimit: {
       // Holding stale remote inputs can diverge: ramp the last applied command to zero instead.
       const double r = spec_.safety.ramp_down_ns > 0

@@ -22,6 +22,7 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <mutex>
 #include <vector>
 
 #include "control/node_law.hpp"
@@ -45,6 +46,9 @@ struct InputPortSpec {
   /// One-way delay the gains were designed for on this link, ns (the delay guard compares the
   /// measured delay with it); -1: none known (no guard on this input).
   std::int64_t design_delay_ns = -1;
+  /// The link carries the design's delay T (Architecture::redesign_links): a re-design for a
+  /// measured delay moves this input's design delay to it (the operator's links stay).
+  bool redesigned_link = false;
 };
 
 /// One outgoing stream of a node.
@@ -68,6 +72,11 @@ struct SafetySettings {
   /// ramps its command to zero and stays safe (Fault::DelayOutOfBand). 0: off.
   std::int64_t delay_band_ns = 0;
   std::int64_t delay_hold_ns = 100'000'000;
+  /// Delay guard action `redesign`: instead of staying safe, the trial re-designs the gains for
+  /// the measured delay; every node ramps to its safe state, switches to the new gains at a
+  /// common trial time and ramps back in (schedule_redesign). At most this many times per run.
+  bool redesign = false;
+  int max_redesigns = 3;
 };
 
 /// Motion limits of a node's device (`nodes.<n>.limits`), the same for every joint: a device
@@ -125,6 +134,7 @@ enum class Fault : std::uint8_t {
   Stopped,           ///< stop or emergency stop requested
   DelayOutOfBand,    ///< an input's measured delay left the design band (delay guard)
   MotionLimit,       ///< the device moved faster or farther than NodeSpec::motion_limits
+  Redesigning,       ///< ramped to the safe state to switch to re-designed gains (delay guard)
 };
 const char* to_string(Fault f) noexcept;
 
@@ -184,6 +194,22 @@ class NodeRuntime {
   bool device_zeroed() const noexcept { return device_zeroed_; }
   /// Discards samples queued in the backends (e.g. before the start).
   void flush_inputs() noexcept;
+
+  /// Delay guard, action redesign (not real-time; any thread): from trial time `at_trial_ns`
+  /// the node runs `law` (its role's law designed for the one-way delay `delay_ns`; null: the
+  /// law stays, e.g. the operator's) and its delay guard compares the inputs with `delay_ns`.
+  /// A node not already in its safe state ramps to it first (Fault::Redesigning), so the
+  /// switch happens at zero command; at the switch the fault clears and the command ramps back
+  /// in as after a re-engagement (bumpless). Another fault (a lost peer, a device fault)
+  /// stays. Returns false when a switch is still pending.
+  bool schedule_redesign(std::unique_ptr<control::NodeLaw> law, std::int64_t delay_ns, std::int64_t at_trial_ns);
+  /// Switches done (the law or the delay re-centred), and the delay of the latest one, ns.
+  std::uint64_t redesigns() const noexcept { return redesigns_.load(std::memory_order_acquire); }
+  std::int64_t redesign_delay_ns() const noexcept { return redesign_delay_ns_.load(std::memory_order_relaxed); }
+  /// Trial time of the latest switch, ns.
+  std::int64_t redesign_at_ns() const noexcept { return redesign_at_ns_.load(std::memory_order_relaxed); }
+  /// Clock time the current fault began (a trip's identity for whoever proposes a re-design).
+  std::int64_t fault_since_ns() const noexcept { return fault_since_ns_.load(std::memory_order_acquire); }
 
   const NodeSpec& spec() const noexcept { return spec_; }
   Fault fault() const noexcept { return fault_.load(std::memory_order_acquire); }
@@ -275,7 +301,7 @@ class NodeRuntime {
 
   NodeSpec spec_;
   device::Device& device_;
-  control::NodeLaw& law_;
+  control::NodeLaw* law_;  ///< the law in use (the trial's, or a re-designed one owned below)
   std::vector<Input> inputs_;
   std::vector<Output> outputs_;
   Recorder* recorder_ = nullptr;
@@ -305,6 +331,16 @@ class NodeRuntime {
   SendFaultCounters send_fault_counters_;
   int law_columns_ = 0;
   bool device_zeroed_ = false;
+  // Re-design (schedule_redesign): the plan is written before `pending_` is released; the loop
+  // reads it after acquiring. Laws are never destroyed in the loop: they live as long as this.
+  std::vector<std::unique_ptr<control::NodeLaw>> laws_;
+  control::NodeLaw* pending_law_ = nullptr;
+  std::int64_t pending_delay_ns_ = 0, pending_at_ns_ = 0;
+  std::atomic<bool> pending_{false};
+  std::atomic<std::uint64_t> redesigns_{0};
+  std::atomic<std::int64_t> redesign_delay_ns_{0}, redesign_at_ns_{0};
+  std::atomic<std::int64_t> fault_since_ns_{0};
+  std::mutex laws_mu_;  // schedule_redesign callers (never the loop)
 };
 
 }  // namespace csc::runtime

@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <memory>
 
+#include "design/design_error.hpp"
+#include "runtime/delay_redesign.hpp"
 #include "runtime/node_runtime.hpp"
 #include "runtime/recorder.hpp"
 #include "transport/inprocess.hpp"
@@ -33,6 +35,7 @@ SimResult simulate(Trial& trial, const SimOptions& opt) {
   const double duration = opt.duration_s >= 0 ? opt.duration_s : trial.duration_s;
   const auto ticks = static_cast<std::uint64_t>(duration * 1e9 / static_cast<double>(trial.period_ns) + 0.5);
   for (auto& rt : runtimes) rt->start(0);
+  std::vector<std::int64_t> last_trip(runtimes.size(), -1);
   for (std::uint64_t k = 0; k < ticks; ++k) {
     const auto t = static_cast<std::int64_t>(k) * trial.period_ns;
     // Nodes tick in the trial's data-flow order (operator, master, slave) and what each
@@ -43,6 +46,20 @@ SimResult simulate(Trial& trial, const SimOptions& opt) {
       rt->tick(t, 0, 0);
       net.deliver(t);
     }
+    // The delay guard's re-design: the simulator hands a tripped node's plan to every node
+    // (node processes broadcast it as a command).
+    if (trial.safety.redesign)
+      for (std::size_t i = 0; i < runtimes.size(); ++i)
+        if (auto plan = propose_redesign(trial, trial.nodes[i], *runtimes[i], t, last_trip[i]))
+          for (std::size_t j = 0; j < runtimes.size(); ++j) {
+            try {
+              res.redesigns.push_back(trial.nodes[j].name + ": " +
+                                      apply_redesign(trial, trial.nodes[j], *runtimes[j], *plan));
+            } catch (const design::DesignError& e) {
+              res.redesigns.push_back(trial.nodes[j].name + ": delay guard: no re-design for T = " +
+                                      std::to_string(static_cast<double>(plan->delay_ns) * 1e-6) + " ms: " + e.what());
+            }
+          }
   }
   for (std::size_t i = 0; i < runtimes.size(); ++i) {
     if (runtimes[i]->fault() != Fault::None)

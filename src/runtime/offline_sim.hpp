@@ -23,6 +23,9 @@ struct SimResult {
   double wall_s = 0;
   std::vector<std::string> recordings;  ///< one CSV per node
   std::vector<std::string> faults;      ///< nodes that ended in their safe state, and why
+  /// Delay guard re-designs (safety.delay_guard.action redesign): one line per node and plan,
+  /// or why no stable design exists.
+  std::vector<std::string> redesigns;
 };
 
 /// Runs `trial` to its end. Throws std::runtime_error on I/O problems.

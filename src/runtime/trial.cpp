@@ -330,6 +330,17 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
           g->number("band_s", {"s", 0, 60, true, "allowed |measured one-way delay - design delay| per input"}) * 1e9));
       t->safety.delay_hold_ns = static_cast<std::int64_t>(std::llround(
           g->number_or("hold_s", 0.1, {"s", 0, 60, false, "outside the band this long: safe state"}) * 1e9));
+      const std::string action = g->choice_or(
+          "action", "safe_state", {"safe_state", "redesign"},
+          {"what a trip does: safe_state (stay safe) or redesign (every node ramps to zero, switches to gains designed "
+           "for the measured delay at a common time and ramps back in)"});
+      t->safety.redesign = action == "redesign";
+      t->safety.max_redesigns = static_cast<int>(g->integer_or(
+          "max_redesigns", 3, {"", 1, 100, false, "re-designs per run; a trip beyond them stays in the safe state"}));
+      if (t->safety.redesign && !t->arch->supports_redesign())
+        g->fail("action", "architecture " + t->arch->name() +
+                              " cannot re-design its gains for a measured delay (csc_bilateral from design keys can); use "
+                              "safe_state");
     }
   }
   // The true delayed loop is what the hardware sees: unstable there, the trial is refused
@@ -467,6 +478,8 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
       if (it == t->links.end()) throw std::logic_error("architecture " + arch_name + " has no link " + link);
       in.delay = it->second;
       in.design_delay_ns = static_cast<std::int64_t>(std::llround(t->design_delays.at(link) * 1e9));
+      const auto rl = t->arch->redesign_links();
+      in.redesigned_link = std::find(rl.begin(), rl.end(), link) != rl.end();
       n.spec.inputs.push_back(in);
     }
     for (const auto& op : r.outputs) {
@@ -501,6 +514,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
        ";reengage_hold_ns=" + std::to_string(t->safety.reengage_hold_ns) +
        ";reengage_ramp_ns=" + std::to_string(t->safety.reengage_ramp_ns) +
        ";delay_band_ns=" + std::to_string(t->safety.delay_band_ns) + ";delay_hold_ns=" + std::to_string(t->safety.delay_hold_ns) +
+       (t->safety.redesign ? ";delay_redesign=" + std::to_string(t->safety.max_redesigns) : std::string()) +
        ";trial=" + t->id;
   t->canonical = c;
   t->fingerprint = fnv1a64(c);

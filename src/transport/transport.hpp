@@ -107,6 +107,9 @@ enum class CommandKind : std::uint8_t {
   Start = 0,          ///< engage: loops start `start_delay_ns` after the command's arrival
   Stop = 1,           ///< orderly stop: devices to zero, recordings flushed, exit
   EmergencyStop = 2,  ///< immediate: devices to zero now
+  /// Delay guard re-design (runtime/delay_redesign.hpp): gains for the one-way delay
+  /// `start_delay_ns`, switched at trial time `stamp_ns`; `reason` says who measured what.
+  Redesign = 3,
 };
 
 struct TrialCommand {

@@ -6,6 +6,8 @@
 #include <random>
 
 #include "config/number_text.hpp"
+#include "control/csc_bilateral_arch.hpp"
+#include "design/design_error.hpp"
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
@@ -152,6 +154,122 @@ TEST(OfflineSim, DelayGuardStopsTheNodeWhoseDelayLeftTheDesignBand) {
 
   EXPECT_TRUE(run("0.52", true, in).faults.empty()) << "a step inside the band is no fault";
   EXPECT_TRUE(run("0.7", false, off).faults.empty()) << "without the guard the node runs on";
+}
+
+// The delay guard's re-design (safety.delay_guard.action redesign), first the design step alone:
+// a Ch 6 trial designed for T = 0.3 s re-designed for 0.5 s gives exactly the published gains of
+// Eq (6.47) (Theorem 6.2 at T = 0.5 s); the operator's law has no delay-dependent gain; a delay
+// with no stable design is refused with the reason; an architecture that cannot re-design (or
+// a trial with explicit gains) is refused when the trial loads, at the key.
+TEST(DelayRedesign, TheGainsReDesignedForTheMeasuredDelayAreThePublishedOnes) {
+  auto trial = runtime::load_trial(test::source_path("config/ch6_delay.yaml"), {"design.T_s=0.3"});
+  const YAML::Node ref = test::reference_case("eq6.47")["gains"];
+  auto master = trial->arch->law_for_delay("master", 0.5);
+  auto slave = trial->arch->law_for_delay("slave", 0.5);
+  const auto* m = dynamic_cast<const control::CscMasterNodeLaw*>(master.get());
+  const auto* s = dynamic_cast<const control::CscSlaveNodeLaw*>(slave.get());
+  ASSERT_NE(m, nullptr);
+  ASSERT_NE(s, nullptr);
+  auto rel = [](double v, const YAML::Node& r) { return std::abs(v - r.as<double>()) / std::abs(r.as<double>()); };
+  EXPECT_LT(rel(m->law().k_m, ref["k_m"]), 1e-3) << m->law().k_m;
+  EXPECT_LT(rel(s->law().k_s, ref["k_s"]), 1e-3) << s->law().k_s;
+  EXPECT_LT(rel(s->law().r_s, ref["r_s"]), 1e-3) << s->law().r_s;
+  EXPECT_LT(rel(s->law().G2, ref["G2"]), 1e-3) << s->law().G2;
+  EXPECT_EQ(m->law().r_m, 50.0) << "r_m = k_f k_e does not depend on T";
+  // Positive control: the trial's own law (T = 0.3 s) has other gains.
+  auto at03 = trial->arch->law_for_delay("master", 0.3);
+  EXPECT_GT(rel(dynamic_cast<const control::CscMasterNodeLaw&>(*at03).law().k_m, ref["k_m"]), 0.05);
+  EXPECT_EQ(trial->arch->law_for_delay("operator", 0.5), nullptr);
+  // Theorem 6.2's designs of this plant stay stable for every delay up to T_s's 10 s (csc-design:
+  // the delay margin is unbounded), so the refusal is shown with a delay no design exists for
+  // (a negative one, as a wrong clock-offset estimate could measure): refused, saying why.
+  EXPECT_NE(trial->arch->law_for_delay("master", 9.0), nullptr);
+  try {
+    trial->arch->law_for_delay("master", -0.01);
+    ADD_FAILURE() << "a negative delay was designed for";
+  } catch (const design::DesignError& e) {
+    std::printf("no re-design for T = -0.01 s: %s\n", e.what());
+  }
+  // Refused at load where it cannot work.
+  auto refused_at = [](const std::string& file, std::vector<std::string> o) -> std::string {
+    o.push_back("safety.delay_guard={band_s: 0.05, action: redesign}");
+    try {
+      runtime::load_trial(test::source_path(file), o);
+    } catch (const config::ConfigError& e) {
+      return e.key() + ": " + e.problem();
+    }
+    return "";
+  };
+  EXPECT_NE(refused_at("config/ch3_sc_standard.yaml", {}).find("safety.delay_guard.action: architecture sc_standard cannot "
+                                                              "re-design"),
+            std::string::npos);
+  EXPECT_NE(refused_at("config/ch6_delay.yaml", {"design.gains={G2: 0.0857, k_m: -26.268, k_s: -0.4903, r_s: -2.3961}"})
+                .find("cannot re-design"),
+            std::string::npos)
+      << "explicit gains are not re-designed";
+  EXPECT_EQ(refused_at("config/ch6_delay.yaml", {}), "") << "positive control";
+}
+
+// The re-design at run time on the offline simulator: Ch 6 designed for T = 0.3 s with both
+// links at 0.3 s until t = 3 s, then 0.5 s (samples arriving from 3 s on: seen with 0.5 s from
+// 3.5 s). The guard (band ±0.05 s, hold 0.1 s) trips at 3.6 s; every node ramps to zero over
+// 0.2 s, switches at one trial time (0.7 s after the trip) to the gains for the measured 0.5 s
+// (Eq 6.47) and ramps back in over 1 s; the trial ends clean at the published rest state
+// (x_m1 = x_s1 = 0.02044 rad, Ch 6 with F_m = 1 N). Positive control: action safe_state ends
+// in the safe state.
+TEST(DelayRedesign, ATrippedGuardReDesignsEveryNodeAtOneTimeAndTheTrialConverges) {
+  const std::vector<std::string> base = {
+      "design.T_s=0.3",
+      "links.master_to_slave.delay={type: piecewise, interpolation: step, points: [[0, 0.3], [3, 0.5]]}",
+      "links.slave_to_master.delay={type: piecewise, interpolation: step, points: [[0, 0.3], [3, 0.5]]}"};
+  auto run = [&](const std::string& action, const test::TempDir& dir) {
+    auto o = base;
+    o.push_back("safety.delay_guard={band_s: 0.05, hold_s: 0.1, action: " + action + "}");
+    auto trial = runtime::load_trial(test::source_path("config/ch6_delay.yaml"), o);
+    return runtime::simulate(*trial, {dir.path(), -1, 0});
+  };
+  test::TempDir d("redesign_run"), safe("redesign_safe");
+  const auto r = run("redesign", d);
+  for (const auto& l : r.redesigns) std::printf("%s\n", l.c_str());
+  EXPECT_TRUE(r.faults.empty()) << (r.faults.empty() ? "" : r.faults[0]);
+  int redesigned = 0, recentred = 0;
+  for (const auto& l : r.redesigns) {
+    if (l.find("gains re-designed for T = 500.0 ms") != std::string::npos) ++redesigned;
+    if (l.rfind("operator: delay guard: nothing to re-design (no gain of this node depends on it) for T = 500.0 ms", 0) == 0)
+      ++recentred;
+  }
+  EXPECT_EQ(redesigned, 2) << "master and slave";
+  EXPECT_EQ(recentred, 1) << "the operator's law stays";
+  const auto slave = runtime::read_recording(d / "slave.csv");
+  const auto master = runtime::read_recording(d / "master.csv");
+  // One switch time for both: the safety gains are 0 just before it and ramp in together.
+  for (const auto* rec : {&slave, &master}) {
+    const auto& t = rec->data[static_cast<std::size_t>(rec->column("t_s"))];
+    const auto& g = rec->data[static_cast<std::size_t>(rec->column("safety_gain"))];
+    double left = -1, zero = -1, back = -1, full = -1;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      if (left < 0 && g[i] < 1.0) left = t[i];
+      if (left >= 0 && zero < 0 && g[i] == 0.0) zero = t[i];
+      if (zero >= 0 && back < 0 && g[i] > 0.0) back = t[i];
+      if (back >= 0 && full < 0 && g[i] == 1.0) full = t[i];
+    }
+    std::printf("safety gain: leaves 1 at %.3f s, 0 at %.3f s, ramps in from %.3f s, 1 again at %.3f s\n", left, zero, back,
+                full);
+    EXPECT_NEAR(left, 3.6, 0.003);
+    EXPECT_NEAR(zero, 3.8, 0.003);
+    EXPECT_NEAR(back, 4.3, 0.003) << "trip + ramp-down + 0.5 s";
+    EXPECT_NEAR(full, 5.3, 0.003) << "+ reengage_ramp_s";
+  }
+  const YAML::Node fin = test::reference_simulation("eq6.47")["final"];
+  const double x_m = master.at("x_m1", 19.99), x_s = slave.at("x_s1", 19.99);
+  std::printf("after the re-design: x_m1 = %.6f, x_s1 = %.6f rad at t = 20 s (published rest state %.5f)\n", x_m, x_s,
+              fin["x_m1"].as<double>());
+  EXPECT_NEAR(x_m, fin["x_m1"].as<double>(), 2e-3 * fin["x_m1"].as<double>());
+  EXPECT_NEAR(x_s, fin["x_s1"].as<double>(), 2e-3 * fin["x_s1"].as<double>());
+
+  const auto s = run("safe_state", safe);
+  ASSERT_FALSE(s.faults.empty()) << "positive control: without the re-design the guard leaves the trial safe";
+  EXPECT_TRUE(s.redesigns.empty());
 }
 
 // Property: whatever the fault schedule, no node ever commands its device beyond the device

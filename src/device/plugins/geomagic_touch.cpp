@@ -150,7 +150,7 @@ class GeomagicTouch final : public csc::plugin::Driver {
     scheduled_ = true;
     api_->hdStartScheduler();
     check("hdStartScheduler");
-    running_ = true;
+    running_.store(true, std::memory_order_release);
   }
 
   void start(std::int64_t /*t0_ns*/) override {
@@ -196,7 +196,7 @@ class GeomagicTouch final : public csc::plugin::Driver {
         tick.t_ns = last_tick_ns_.load(std::memory_order_relaxed);
         return CSC_SERVO_TICK;
       }
-      if (fault_.load(std::memory_order_relaxed) || !running_) return CSC_SERVO_FAULT;
+      if (fault_.load(std::memory_order_relaxed) || !running_.load(std::memory_order_acquire)) return CSC_SERVO_FAULT;
       if (monotonic_ns() >= timeout_at_ns) return CSC_SERVO_TIMEOUT;
       timespec ts;
       ts.tv_sec = timeout_at_ns / 1'000'000'000;
@@ -221,7 +221,7 @@ class GeomagicTouch final : public csc::plugin::Driver {
         nanosleep(&ts, nullptr);
       }
       api_->hdStopScheduler();
-      running_ = false;
+      running_.store(false, std::memory_order_release);
     }
     if (scheduled_) {
       api_->hdUnschedule(callback_);
@@ -320,7 +320,8 @@ class GeomagicTouch final : public csc::plugin::Driver {
   std::unique_ptr<hd::Api> api_;
   hd::HHD handle_ = hd::kInvalidHandle;
   hd::HDSchedulerHandle callback_ = 0;
-  bool scheduled_ = false, running_ = false;
+  bool scheduled_ = false;
+  std::atomic<bool> running_{false};  // read by the loop thread in wait_servo_tick
   std::int64_t timeout_ns_ = 100'000'000;
 
   std::atomic<double> command_{0.0};
