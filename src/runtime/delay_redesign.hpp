@@ -28,10 +28,13 @@ struct RedesignPlan {
   bool operator==(const RedesignPlan& o) const noexcept { return delay_ns == o.delay_ns && at_trial_ns == o.at_trial_ns; }
 };
 
-/// The plan node `rt` proposes at its trial time `now_trial_ns`, or nullopt: the trial's
-/// action is not redesign, the node's guard has not tripped (Fault::DelayOutOfBand), the
-/// re-designs are used up, or this trip was proposed already (`last_trip_ns`: the
-/// fault_since_ns() of the last proposal; updated).
+/// The plan node `rt` proposes at its trial time `now_trial_ns` (switching ramp_down + 0.5 s
+/// after its trip, at least 0.3 s from now), or nullopt: the trial's
+/// action is not redesign, the node's guard has not tripped (Fault::DelayOutOfBand), a
+/// re-design is pending already, the re-designs are used up, or this trip was proposed already
+/// (`last_trip_ns`: the fault_since_ns() of the last proposal; updated). In node processes only
+/// the trial's coordinator turns a proposal into a plan (others send it as a request), so one
+/// plan at a time exists.
 std::optional<RedesignPlan> propose_redesign(const Trial& trial, const TrialNode& node, const NodeRuntime& rt,
                                              std::int64_t now_trial_ns, std::int64_t& last_trip_ns);
 
@@ -39,5 +42,9 @@ std::optional<RedesignPlan> propose_redesign(const Trial& trial, const TrialNode
 /// Throws design::DesignError when no stable design exists for the plan's delay (the node
 /// then stays as it is: in its safe state when its guard tripped).
 std::string apply_redesign(const Trial& trial, const TrialNode& node, NodeRuntime& rt, const RedesignPlan& plan);
+
+/// The plan for a measured one-way delay `delay_ns` at trial time `now_trial_ns`: the switch
+/// ramp_down + 0.5 s later (every node at zero, the plan delivered), on the period grid.
+RedesignPlan plan_for_delay(const Trial& trial, std::int64_t delay_ns, std::string by, std::int64_t now_trial_ns);
 
 }  // namespace csc::runtime

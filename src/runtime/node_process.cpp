@@ -283,8 +283,10 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
     std::string estop_by;  // who sent the emergency stop, and why (under estop_mu)
     std::string final_message;  // what the status reports and the summary keeps (under msg_mu)
     std::mutex msg_mu;
-    std::vector<RedesignPlan> redesign_inbox;  // plans received, not yet applied (under redesign_mu)
+    std::vector<RedesignPlan> redesign_inbox;  // plans and requests received (under redesign_mu)
     std::mutex redesign_mu;
+    // The node that starts the trial also decides its re-designs: one plan at a time.
+    const std::string coordinator_name = trial->node("master") ? std::string("master") : trial->nodes.front().name;
     auto control = transport->make_control_channel(node->name);
     control->on_status([&](const transport::NodeStatus& s, std::int64_t arrival) {
       if (s.node == node->name) return;
@@ -304,12 +306,14 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       } else if (c.kind == transport::CommandKind::Stop) {
         stop_cmd.store(true);
       } else if (c.kind == transport::CommandKind::Redesign) {
+        // A plan (switch time > 0) counts from the coordinator only; a request (0) goes to it.
+        if (c.stamp_ns > 0 ? c.from != coordinator_name : node->name != coordinator_name) return;
         RedesignPlan p;
         p.delay_ns = c.start_delay_ns;
         p.at_trial_ns = c.stamp_ns;
         p.by = c.reason;
         std::lock_guard<std::mutex> l(redesign_mu);
-        redesign_inbox.push_back(p);  // applied by the status thread (a design takes ms)
+        redesign_inbox.push_back(p);  // handled by the status thread (a design takes ms)
       } else {
         std::string by;
         {
@@ -348,36 +352,59 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       Fault reported = Fault::None;
       std::uint64_t losses_seen = 0, reengaged_seen = 0, redesigns_seen = 0;
       std::int64_t last_trip = -1;
-      std::optional<RedesignPlan> outgoing;  // our own plan, resent until its switch time
+      std::optional<RedesignPlan> outgoing;  // the coordinator's plan, broadcast until its switch time
+      std::optional<RedesignPlan> request;   // a tripped non-coordinator's proposal, sent until answered
+      int plans_made = 0;                    // by the coordinator
       std::vector<RedesignPlan> applied;
       while (status_run.load()) {
-        // Delay guard, action redesign: propose a plan when our guard tripped, resend ours until
-        // its switch, apply every plan once (ours too).
+        // Delay guard, action redesign. A node whose guard tripped proposes: the coordinator makes
+        // it the plan, the others send it to the coordinator as a request (resent while they stay
+        // tripped). The coordinator broadcasts its plan until the switch; every node applies each
+        // plan once (one plan at a time: requests are ignored while one is pending).
         {
           const std::int64_t t0r = t0_for_status.load();
           const std::int64_t now_trial = t0r ? monotonic_ns() - t0r : 0;
-          if (t0r)
-            if (auto p = propose_redesign(*trial, *node, rt, now_trial, last_trip)) {
-              outgoing = p;
-              std::lock_guard<std::mutex> l(redesign_mu);
-              redesign_inbox.push_back(*p);
-            }
-          if (outgoing && now_trial < outgoing->at_trial_ns) {
+          const bool decides = node->name == coordinator_name;
+          auto send = [&](const RedesignPlan& p) {
             transport::TrialCommand c;
             c.from = node->name;
             c.kind = transport::CommandKind::Redesign;
             c.fingerprint = trial->fingerprint;
-            c.stamp_ns = outgoing->at_trial_ns;
-            c.start_delay_ns = outgoing->delay_ns;
-            c.reason = outgoing->by;
+            c.stamp_ns = p.at_trial_ns;  // 0: a request
+            c.start_delay_ns = p.delay_ns;
+            c.reason = p.by;
             control->send_command(c);
-          }
+          };
           std::vector<RedesignPlan> inbox;
+          if (t0r)
+            if (auto p = propose_redesign(*trial, *node, rt, now_trial, last_trip)) {
+              if (decides) {
+                inbox.push_back(*p);
+              } else {
+                p->at_trial_ns = 0;
+                request = p;
+              }
+            }
+          if (request && (rt.fault() != Fault::DelayOutOfBand || rt.redesign_pending())) request.reset();
+          if (request) send(*request);
           {
             std::lock_guard<std::mutex> l(redesign_mu);
-            inbox.swap(redesign_inbox);
+            inbox.insert(inbox.end(), redesign_inbox.begin(), redesign_inbox.end());
+            redesign_inbox.clear();
           }
-          for (const auto& p : inbox) {
+          for (auto p : inbox) {
+            if (p.at_trial_ns == 0) {  // a request (we are the coordinator)
+              if (rt.redesign_pending() || (outgoing && now_trial < outgoing->at_trial_ns) ||
+                  rt.redesigns() >= static_cast<std::uint64_t>(trial->safety.max_redesigns))
+                continue;
+              p = plan_for_delay(*trial, p.delay_ns, p.by, now_trial);
+            }
+            if (decides) {
+              if (rt.redesign_pending() || (outgoing && now_trial < outgoing->at_trial_ns)) continue;
+              // Bounded even when no design succeeds (each failed plan is answered by a new request).
+              if (++plans_made > trial->safety.max_redesigns) continue;
+              outgoing = p;
+            }
             if (std::find(applied.begin(), applied.end(), p) != applied.end()) continue;
             applied.push_back(p);
             try {
@@ -390,6 +417,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
               final_message = m;
             }
           }
+          if (outgoing && now_trial < outgoing->at_trial_ns) send(*outgoing);
           if (rt.redesigns() != redesigns_seen) {
             redesigns_seen = rt.redesigns();
             char m[200];

@@ -203,11 +203,15 @@ class NodeRuntime {
   /// in as after a re-engagement (bumpless). Another fault (a lost peer, a device fault)
   /// stays. Returns false when a switch is still pending.
   bool schedule_redesign(std::unique_ptr<control::NodeLaw> law, std::int64_t delay_ns, std::int64_t at_trial_ns);
+  /// True while a scheduled re-design has not switched yet.
+  bool redesign_pending() const noexcept { return pending_.load(std::memory_order_acquire); }
   /// Switches done (the law or the delay re-centred), and the delay of the latest one, ns.
   std::uint64_t redesigns() const noexcept { return redesigns_.load(std::memory_order_acquire); }
   std::int64_t redesign_delay_ns() const noexcept { return redesign_delay_ns_.load(std::memory_order_relaxed); }
   /// Trial time of the latest switch, ns.
   std::int64_t redesign_at_ns() const noexcept { return redesign_at_ns_.load(std::memory_order_relaxed); }
+  /// Clock time of the trial's start (trial time 0).
+  std::int64_t t0_ns() const noexcept { return t0_ns_; }
   /// Clock time the current fault began (a trip's identity for whoever proposes a re-design).
   std::int64_t fault_since_ns() const noexcept { return fault_since_ns_.load(std::memory_order_acquire); }
 

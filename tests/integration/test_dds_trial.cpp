@@ -381,47 +381,61 @@ TEST(DdsTrial, TwoTrialsOnOneDomainAreIsolatedByPartition) {
 }
 
 // The delay guard's re-design over DDS (safety.delay_guard.action redesign): Ch 6 designed for
-// T = 0.3 s whose links step to 0.5 s at t = 3 s. The slave's and the master's guards trip at
-// about 3.6 s; the plan travels as a trial command; all three nodes apply it (master and slave
-// re-design their gains for the measured 0.5 s, the operator has none to re-design) and master
-// and slave switch at one trial time; the trial ends clean (exit 0) and follows the offline
-// simulation of the same file, which re-designs the same way.
+// T = 0.3 s whose links step to 0.5 s. (1) Both at t = 3 s: the master's and the slave's guards
+// trip at about 3.6 s; the master (the trial's coordinator) makes its measurement the plan and
+// broadcasts it, the slave's request is ignored while it is pending; all three nodes apply it
+// (master and slave re-design their gains for the measured 0.5 s, the operator has none to
+// re-design), master and slave switch at one trial time, the trial ends clean (exit 0) and
+// follows the offline simulation of the same file. (2) The slave's link first (the master's
+// 0.4 s later): the slave's guard alone trips, its request reaches the coordinator, whose plan
+// (the slave's measurement) every node applies — the master before its own guard could trip.
 TEST(DdsTrial, ATrippedDelayGuardReDesignsTheGainsOnEveryNodeAtOneTime) {
   test::Leftovers guard;
   test::TempDir dir("dds-redesign");
   const test::Isolation iso(41);
   const std::string trial = test::source_path("config/ch6_delay.yaml");
-  const auto sets = test::cat(
-      iso.sets(),
-      {"--set", "trial.duration_s=9", "--set", "design.T_s=0.3", "--set",
-       "links.master_to_slave.delay={type: piecewise, interpolation: step, points: [[0, 0.3], [3, 0.5]]}", "--set",
-       "links.slave_to_master.delay={type: piecewise, interpolation: step, points: [[0, 0.3], [3, 0.5]]}", "--set",
-       "safety.delay_guard={band_s: 0.05, hold_s: 0.1, action: redesign}"});
-  const auto launch =
-      test::run(test::cat({exe("csc-launch"), trial, "--output", dir / "dds", "--no-live"}, sets), 150s, dir / "launch.out");
-  std::printf("%s\n", launch.output.c_str());
-  ASSERT_FALSE(launch.timed_out);
-  ASSERT_EQ(launch.exit_code, 0) << launch.output;
-  guard.expect_none();
-  std::map<std::string, YAML::Node> s;
-  for (const char* n : {"operator", "master", "slave"}) {
-    s[n] = YAML::LoadFile(dir / ("dds/" + std::string(n) + ".summary.yaml"));
-    const YAML::Node r = s[n]["delay_redesigns"];
-    std::printf("%s: %d re-design(s), T = %.6f s, switched at t = %.6f s; %s\n", n, r["count"].as<int>(),
-                r["delay_s"].as<double>(), r["at_s"].as<double>(), s[n]["message"].as<std::string>().c_str());
-    EXPECT_EQ(r["count"].as<int>(), 1) << n;
-    // The tripped node's measurement: the injected 0.5 s, seen at the next period (+ network).
-    EXPECT_GE(r["delay_s"].as<double>(), 0.4999) << n;
-    EXPECT_LE(r["delay_s"].as<double>(), 0.505) << n;
-    EXPECT_EQ(s[n]["exit_code"].as<int>(), 0) << n;
-  }
-  const double at_m = s["master"]["delay_redesigns"]["at_s"].as<double>(),
-               at_s = s["slave"]["delay_redesigns"]["at_s"].as<double>();
-  EXPECT_NEAR(at_m, at_s, 0.0025) << "one switch time (± a period and the start's skew)";
-  EXPECT_GT(at_m, 4.0);
-  EXPECT_LT(at_m, 4.8);
-  EXPECT_EQ(s["master"]["delay_redesigns"]["delay_s"].as<double>(), s["slave"]["delay_redesigns"]["delay_s"].as<double>())
-      << "one plan: the same delay on both sides";
+  auto sets_for = [&](const std::string& slave_to_master_step_s) {
+    return test::cat(iso.sets(),
+                     {"--set", "trial.duration_s=9", "--set", "design.T_s=0.3", "--set",
+                      "links.master_to_slave.delay={type: piecewise, interpolation: step, points: [[0, 0.3], [3, 0.5]]}",
+                      "--set",
+                      "links.slave_to_master.delay={type: piecewise, interpolation: step, points: [[0, 0.3], [" +
+                          slave_to_master_step_s + ", 0.5]]}",
+                      "--set", "safety.delay_guard={band_s: 0.05, hold_s: 0.1, action: redesign}"});
+  };
+  // Runs the trial into `out`; checks one common re-design; returns the summaries.
+  auto run = [&](const std::vector<std::string>& sets, const std::string& out) {
+    std::map<std::string, YAML::Node> s;
+    const auto launch = test::run(test::cat({exe("csc-launch"), trial, "--output", dir / out, "--no-live"}, sets), 150s,
+                                  dir / (out + ".out"));
+    std::printf("%s\n", launch.output.c_str());
+    EXPECT_FALSE(launch.timed_out);
+    EXPECT_EQ(launch.exit_code, 0) << launch.output;
+    for (const char* n : {"operator", "master", "slave"}) {
+      s[n] = YAML::LoadFile(dir / (out + "/" + n + ".summary.yaml"));
+      const YAML::Node r = s[n]["delay_redesigns"];
+      std::printf("%s: %d re-design(s), T = %.6f s, switched at t = %.6f s; %s\n", n, r["count"].as<int>(),
+                  r["delay_s"].as<double>(), r["at_s"].as<double>(), s[n]["message"].as<std::string>().c_str());
+      EXPECT_EQ(r["count"].as<int>(), 1) << n;
+      // The tripped node's measurement: the injected 0.5 s, seen at the next period (+ network).
+      EXPECT_GE(r["delay_s"].as<double>(), 0.4999) << n;
+      EXPECT_LE(r["delay_s"].as<double>(), 0.505) << n;
+      EXPECT_EQ(s[n]["exit_code"].as<int>(), 0) << n;
+    }
+    const double at_m = s["master"]["delay_redesigns"]["at_s"].as<double>(),
+                 at_s = s["slave"]["delay_redesigns"]["at_s"].as<double>();
+    EXPECT_NEAR(at_m, at_s, 0.0025) << "one switch time (± a period and the start's skew)";
+    EXPECT_GT(at_m, 4.0);
+    EXPECT_LT(at_m, 4.8);
+    EXPECT_EQ(s["master"]["delay_redesigns"]["delay_s"].as<double>(), s["slave"]["delay_redesigns"]["delay_s"].as<double>())
+        << "one plan: the same delay on both sides";
+    return s;
+  };
+  const auto sets = sets_for("3");
+  run(sets, "dds");
+  // The node logs csc-launch keeps (<output>/<process>.log) say whose measurement became the plan.
+  EXPECT_NE(test::text_of(dir / "dds/master.log").find("measured by master"), std::string::npos) << "the coordinator's own plan";
+  EXPECT_NE(test::text_of(dir / "dds/slave.log").find("gains re-designed for T = 500"), std::string::npos);
   // The offline simulation of the same file re-designs the same way; x_s1 follows it.
   const auto sim = test::run(test::cat({exe("csc-sim"), trial, "--output", dir / "sim", "--no-plot"}, sets), 60s,
                              dir / "sim.out");
@@ -435,4 +449,9 @@ TEST(DdsTrial, ATrippedDelayGuardReDesignsTheGainsOnEveryNodeAtOneTime) {
   std::printf("re-designed trial: x_s1 largest deviation from csc-sim %.3g rad (final %.4g)\n", worst, final_sim);
   EXPECT_GT(final_sim, 0.01) << "the slave moved";
   EXPECT_LE(worst, 0.03 * final_sim);
+
+  run(sets_for("3.4"), "request");
+  const std::string log = test::text_of(dir / "request/master.log");
+  EXPECT_NE(log.find("measured by slave"), std::string::npos) << "the slave's request became the plan: " << log;
+  guard.expect_none();
 }
