@@ -63,20 +63,24 @@ std::int64_t PeriodicSchedule::wait_servo() noexcept {
   return wake_;
 }
 
+bool PeriodicSchedule::overrun_continues() noexcept {
+  ++stats_.overruns;
+  ++consecutive_;
+  if (consecutive_ > stats_.max_consecutive_overruns) stats_.max_consecutive_overruns = consecutive_;
+  if (max_consecutive_ > 0 && consecutive_ >= max_consecutive_) {
+    tripped_ = true;
+    return false;
+  }
+  return policy_ != OverrunPolicy::Stop;
+}
+
 bool PeriodicSchedule::finish(std::int64_t end_ns) noexcept {
   stats_.compute.add(end_ns - wake_);
   if (servo_ != nullptr) {
     // The device's next tick is expected one period after this one; ending later is an overrun
     // (the ticks it covered are counted as missed by the next wait).
     if (end_ns > deadline_ + period_) {
-      ++stats_.overruns;
-      ++consecutive_;
-      if (consecutive_ > stats_.max_consecutive_overruns) stats_.max_consecutive_overruns = consecutive_;
-      if (max_consecutive_ > 0 && consecutive_ >= max_consecutive_) {
-        tripped_ = true;
-        return false;
-      }
-      if (policy_ == OverrunPolicy::Stop) return false;
+      if (!overrun_continues()) return false;
     } else {
       consecutive_ = 0;
     }
@@ -85,14 +89,7 @@ bool PeriodicSchedule::finish(std::int64_t end_ns) noexcept {
   }
   const std::int64_t next = t0_ + static_cast<std::int64_t>(k_ + 1) * period_;
   if (end_ns > next) {
-    ++stats_.overruns;
-    ++consecutive_;
-    if (consecutive_ > stats_.max_consecutive_overruns) stats_.max_consecutive_overruns = consecutive_;
-    if (max_consecutive_ > 0 && consecutive_ >= max_consecutive_) {
-      tripped_ = true;
-      return false;
-    }
-    if (policy_ == OverrunPolicy::Stop) return false;
+    if (!overrun_continues()) return false;
     if (policy_ == OverrunPolicy::Skip) {
       // Next deadline strictly in the future.
       const auto behind = static_cast<std::uint64_t>((end_ns - t0_) / period_);

@@ -74,6 +74,8 @@ class PeriodicSchedule {
 
  private:
   std::int64_t wait_servo() noexcept;
+  /// Counts an overrun; false when the watchdog tripped or the policy is Stop.
+  bool overrun_continues() noexcept;
 
   std::int64_t t0_, period_;
   OverrunPolicy policy_;

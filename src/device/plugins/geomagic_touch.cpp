@@ -107,11 +107,7 @@ struct Api {
 };
 }  // namespace hd
 
-std::int64_t monotonic_ns() noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using csc::device::vendor::monotonic_ns;
 
 struct Settings {
   std::string library, device_name;

@@ -108,11 +108,7 @@ struct Api {
 };
 }  // namespace hil
 
-std::int64_t monotonic_ns() noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using csc::device::vendor::monotonic_ns;
 
 struct Settings {
   std::string library, card_type, card_identifier;

@@ -7,10 +7,20 @@
 
 #include <dlfcn.h>
 
+#include <cstdint>
+#include <ctime>
 #include <stdexcept>
 #include <string>
 
 namespace csc::device::vendor {
+
+/// CLOCK_MONOTONIC now, ns: the clock of the node's loop, for the times a driver stamps in its
+/// vendor's threads (servo ticks, the watchdog's last write).
+inline std::int64_t monotonic_ns() noexcept {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
 
 /// A dlopen'ed vendor library. Never dlclosed: the vendor may keep threads running code from
 /// it until the process ends (OpenHaptics' scheduler, a HIL task's driver).
