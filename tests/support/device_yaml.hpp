@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <initializer_list>
 #include <memory>
 #include <string>
 
@@ -23,6 +24,17 @@ inline config::ConfigError expect_config_error(const std::function<void()>& f) {
   }
   ADD_FAILURE() << "no ConfigError thrown";
   return config::ConfigError(config::Mark{}, "", "");
+}
+
+/// Expects connecting `d` to fail with a DeviceOpenError whose message contains each of
+/// `parts` (a test failure naming `what` when it connects, or a part is missing).
+inline void expect_open_error(device::Device& d, const std::string& what, std::initializer_list<std::string> parts) {
+  try {
+    d.connect();
+    ADD_FAILURE() << what << ": connect did not throw";
+  } catch (const device::DeviceOpenError& e) {
+    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << what << ": " << e.what();
+  }
 }
 
 /// A device with the parsed document it was made from (sections point into it).

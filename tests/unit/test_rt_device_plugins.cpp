@@ -290,14 +290,7 @@ TEST_F(ThirdParty, TheDriversWatchdogZeroesItsOutputWhenWritesStop) {
 
 TEST_F(ThirdParty, ADriverThatCannotOpenStopsWithItsOwnMessage) {
   Made m = make_device(spring("  fail_open: true\n  serial: SIM-0042\n"), {"slave", kMs, nullptr});
-  try {
-    m.dev->connect();
-    ADD_FAILURE() << "connect did not throw";
-  } catch (const DeviceOpenError& e) {
-    EXPECT_NE(std::string(e.what()).find("open failed: no spring plant with serial SIM-0042 on the bus"),
-              std::string::npos)
-        << e.what();
-  }
+  test::expect_open_error(*m.dev, "fail_open", {"open failed: no spring plant with serial SIM-0042 on the bus"});
   Made ok = make_device(spring("  serial: SIM-0042\n"), {"slave", kMs, nullptr});
   EXPECT_NO_THROW(ok.dev->connect()) << "positive control";
 }
@@ -580,49 +573,26 @@ TEST(VendorDrivers, TheTouchsFailuresAreClear) {
     FakeVendor fake("touch_absent");
     // The default library name: no OpenHaptics on this machine (and not on the linker's path).
     Made m = make_device("device:\n  type: plugin\n  plugin: geomagic_touch\n", {"operator", kMs, nullptr});
-    try {
-      m.dev->connect();
-      ADD_FAILURE() << "connect without libHD.so did not throw";
-    } catch (const DeviceOpenError& e) {
-      EXPECT_NE(std::string(e.what()).find("cannot load the OpenHaptics HD library 'libHD.so'"), std::string::npos)
-          << e.what();
-      EXPECT_NE(std::string(e.what()).find("install OpenHaptics"), std::string::npos) << e.what();
-    }
+    test::expect_open_error(*m.dev, "without libHD.so",
+                            {"cannot load the OpenHaptics HD library 'libHD.so'", "install OpenHaptics"});
     // A library that is no HD library: the missing function is named.
     Made w = make_device(touch_yaml().replace(touch_yaml().find("libHD.so"), 8, "libhil.so"), {"operator", kMs, nullptr});
-    try {
-      w.dev->connect();
-      ADD_FAILURE() << "connect with libhil.so as HD did not throw";
-    } catch (const DeviceOpenError& e) {
-      EXPECT_NE(std::string(e.what()).find("has no function hdInitDevice"), std::string::npos) << e.what();
-    }
+    test::expect_open_error(*w.dev, "libhil.so as HD", {"has no function hdInitDevice"});
   }
   {
     FakeVendor fake("touch_init");
     ::setenv("CSC_FAKE_HD_FAIL", "init", 1);
     Made m = make_device(touch_yaml(), {"operator", kMs, nullptr});
-    try {
-      m.dev->connect();
-      ADD_FAILURE() << "a failing hdInitDevice did not throw";
-    } catch (const DeviceOpenError& e) {
-      EXPECT_NE(std::string(e.what()).find("hdInitDevice(default device) failed: fake HD: communication with the device "
-                                           "failed (HD error 0x0201, internal 42)"),
-                std::string::npos)
-          << e.what();
-    }
+    test::expect_open_error(*m.dev, "a failing hdInitDevice",
+                            {"hdInitDevice(default device) failed: fake HD: communication with the device failed (HD "
+                             "error 0x0201, internal 42)"});
     EXPECT_EQ(fake.calls(), std::vector<std::string>{"hdInitDevice default"}) << "nothing after the failed init";
   }
   {
     FakeVendor fake("touch_limit");
     Made m = make_device(touch_yaml("  force_limit_N: 5\n"), {"operator", kMs, nullptr});
-    try {
-      m.dev->connect();
-      ADD_FAILURE() << "a force limit above the device's did not throw";
-    } catch (const DeviceOpenError& e) {
-      EXPECT_NE(std::string(e.what()).find("force_limit_N 5.000000 N exceeds the device's nominal maximum force 3.300000 N"),
-                std::string::npos)
-          << e.what();
-    }
+    test::expect_open_error(*m.dev, "a force limit above the device's",
+                            {"force_limit_N 5.000000 N exceeds the device's nominal maximum force 3.300000 N"});
   }
   {
     FakeVendor fake("touch_stall");
@@ -738,27 +708,15 @@ TEST(VendorDrivers, TheQubesHilTaskIsItsServoClockAndItsFailuresAreClear) {
   {
     FakeVendor fake("qube_absent");
     Made m = make_device("device:\n  type: plugin\n  plugin: quanser_qube_servo2\n", {"slave", kMs, nullptr});
-    try {
-      m.dev->connect();
-      ADD_FAILURE() << "connect without libhil.so did not throw";
-    } catch (const DeviceOpenError& e) {
-      EXPECT_NE(std::string(e.what()).find("cannot load the Quanser HIL library 'libhil.so'"), std::string::npos)
-          << e.what();
-    }
+    test::expect_open_error(*m.dev, "without libhil.so", {"cannot load the Quanser HIL library 'libhil.so'"});
   }
   {
     FakeVendor fake("qube_open");
     ::setenv("CSC_FAKE_HIL_FAIL", "open", 1);
     Made m = make_device(qube_yaml("  card_identifier: \"3\"\n"), {"slave", kMs, nullptr});
-    try {
-      m.dev->connect();
-      ADD_FAILURE() << "a failing hil_open did not throw";
-    } catch (const DeviceOpenError& e) {
-      EXPECT_NE(std::string(e.what()).find(
-                    "hil_open(qube_servo2_usb, 3) failed: fake HIL: no board of that type and identifier (HIL error -1234)"),
-                std::string::npos)
-          << e.what();
-    }
+    test::expect_open_error(
+        *m.dev, "a failing hil_open",
+        {"hil_open(qube_servo2_usb, 3) failed: fake HIL: no board of that type and identifier (HIL error -1234)"});
   }
 }
 
