@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "config/value.hpp"
+#include "runtime/child_process.hpp"
 #include "runtime/node_process.hpp"
 #include "runtime/trial.hpp"
 #include "version.hpp"
@@ -45,6 +46,18 @@ inline std::unique_ptr<runtime::Trial> load_or_report(const TrialArgs& a, const 
     std::fprintf(stderr, "error: %s: %s\n", a.trial.c_str(), e.what());
   }
   return nullptr;
+}
+
+/// Runs a plot script (scripts/plot, scripts/plot_compare) as a child process with an argument
+/// vector — never through a shell — and warns when it fails; plotting failing is not an error
+/// of the run.
+inline void run_plot_script(const std::vector<std::string>& argv) {
+  try {
+    const int code = runtime::run_child(argv);
+    if (code != 0) std::fprintf(stderr, "warning: plotting failed (%s exited with %d)\n", argv[0].c_str(), code);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "warning: plotting failed: %s\n", e.what());
+  }
 }
 
 }  // namespace csc::cli

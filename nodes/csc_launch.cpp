@@ -4,7 +4,6 @@
 // status line per node (remote nodes from their status), stops them at the end (or on Ctrl-C),
 // gathers the recordings and prints a summary of every node and link.
 #include <signal.h>
-#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -52,32 +51,18 @@ const char* state_name(csc::transport::NodeState s) {
   return "?";
 }
 
+/// Ends the children already started (SIGTERM, then waits for each) when the launch cannot go on.
+void stop_children(std::vector<Child>& children) {
+  for (const auto& c : children) kill(c.pid, SIGTERM);
+  for (auto& c : children) c.exit_code = csc::runtime::wait_child(c.pid);
+}
+
 std::string self_dir() {
   char buf[4096];
   const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
   if (n <= 0) return ".";
   buf[n] = 0;
   return std::filesystem::path(buf).parent_path().string();
-}
-
-pid_t spawn(const std::vector<std::string>& argv, const std::string& log_path) {
-  const pid_t parent = getpid();
-  const pid_t pid = fork();
-  if (pid != 0) return pid;
-  // Child: dies with the launcher, logs to its file.
-  prctl(PR_SET_PDEATHSIG, SIGTERM);
-  if (getppid() != parent) _exit(127);
-  setpgid(0, 0);  // Ctrl-C in the terminal reaches the launcher only; it stops the nodes
-  if (FILE* f = std::fopen(log_path.c_str(), "w")) {
-    dup2(fileno(f), STDOUT_FILENO);
-    dup2(fileno(f), STDERR_FILENO);
-  }
-  std::vector<char*> a;
-  for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-  a.push_back(nullptr);
-  execv(a[0], a.data());
-  std::fprintf(stderr, "csc-launch: cannot execute %s: %s\n", a[0], std::strerror(errno));
-  _exit(127);
 }
 
 std::string tail(const std::string& path, int lines) {
@@ -191,22 +176,28 @@ int main(int argc, char** argv) {
   for (const auto* g : local) {
     // A node alone runs as csc-<role> (its name in ps); a group as csc-node with every --node.
     std::vector<std::string> a{dir + "/csc-" + (g->nodes.size() == 1 ? trial->node(g->nodes.front())->role : std::string("node")),
-                               args.trial};
-    for (const auto& n : g->nodes) {
-      a.push_back("--node");
-      a.push_back(n);
-    }
-    a.push_back("--output");
-    a.push_back(output);
-    for (const auto& o : args.overrides) {
-      a.push_back("--set");
-      a.push_back(o);
-    }
+                               csc::runtime::path_argument(args.trial)};
+    // "--key=value": a value starting with '-' stays a value.
+    for (const auto& n : g->nodes) a.push_back("--node=" + n);
+    a.push_back("--output=" + csc::runtime::path_argument(output));
+    for (const auto& o : args.overrides) a.push_back("--set=" + o);
     Child c;
     c.name = g->name;
     c.nodes = g->nodes;
     c.log = output + "/" + g->name + ".log";
-    c.pid = spawn(a, c.log);
+    // Each node dies with the launcher and logs to its file; its own process group, so Ctrl-C
+    // in the terminal reaches the launcher only (it stops the nodes).
+    try {
+      csc::runtime::ChildOptions o;
+      o.output_path = c.log;
+      o.die_with_parent = true;
+      o.own_process_group = true;
+      c.pid = csc::runtime::start_child(a, o);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "error: %s\n", e.what());
+      stop_children(children);
+      return csc::runtime::kExitInternal;
+    }
     children.push_back(c);
   }
 
@@ -311,10 +302,7 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("%s", csc::runtime::format_trial_summary(*trial, output, 1.0, elsewhere).c_str());
-  if (plot) {
-    const std::string cmd = std::string("'") + CSC_PLOT_SCRIPT + "' '" + output + "'";
-    if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: plotting failed (%s)\n", cmd.c_str());
-  }
+  if (plot) csc::cli::run_plot_script({CSC_PLOT_SCRIPT, "--", csc::runtime::path_argument(output)});
   if (worst == 0 && g_signal.load()) worst = csc::runtime::kExitInterrupted;
   if (!json_path.empty()) {
     using csc::runtime::json_string;

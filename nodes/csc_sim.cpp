@@ -1,7 +1,6 @@
 // csc-sim: runs a trial offline — every node in one process on the in-process transport and
 // a virtual clock, with the same laws, devices and delay injection as csc-launch.
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 
 #include "cli_common.hpp"
@@ -42,10 +41,7 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(res.ticks), res.wall_s, res.simulated_s / std::max(res.wall_s, 1e-9));
     for (const auto& r : res.redesigns) std::printf("%s\n", r.c_str());
     for (const auto& f : res.faults) std::printf("safe state: %s\n", f.c_str());
-    if (plot) {
-      const std::string cmd = std::string("'") + CSC_PLOT_SCRIPT + "' '" + output + "'";
-      if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: plotting failed (%s)\n", cmd.c_str());
-    }
+    if (plot) csc::cli::run_plot_script({CSC_PLOT_SCRIPT, "--", csc::runtime::path_argument(output)});
     const int code = res.faults.empty() ? 0 : csc::runtime::kExitSafeStop;
     if (!json_path.empty()) {
       std::string faults = "[";

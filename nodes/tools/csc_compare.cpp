@@ -48,12 +48,6 @@ double interpolate(const std::vector<double>& t, const std::vector<double>& v, d
   return v[lo] + (at - t[lo]) / (t[hi] - t[lo]) * (v[hi] - v[lo]);
 }
 
-std::string shell_quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -200,11 +194,11 @@ int main(int argc, char** argv) {
       for (int k = 0; k < 2; ++k)
         std::snprintf(legend[k], sizeof legend[k], "%s (%s), ITAE %.4g", runs[k].trial->arch->name().c_str(),
                       runs[k].trial->id.c_str(), runs[k].itae.total());
-      const std::string cmd = shell_quote(std::string(CSC_SOURCE_DIR) + "/scripts/plot_compare") + " " +
-                              shell_quote(output + "/compare.csv") + " --label-csc " + shell_quote(legend[0]) +
-                              " --label-baseline " + shell_quote(legend[1]) + " --title " +
-                              shell_quote("csc-compare: " + runs[0].trial->id + " vs " + runs[1].trial->id);
-      if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "warning: plotting failed (%s)\n", cmd.c_str());
+      // "--opt=VALUE" so that a label starting with '-' stays a value.
+      csc::cli::run_plot_script({std::string(CSC_SOURCE_DIR) + "/scripts/plot_compare",
+                                 std::string("--label-csc=") + legend[0], std::string("--label-baseline=") + legend[1],
+                                 "--title=csc-compare: " + runs[0].trial->id + " vs " + runs[1].trial->id, "--",
+                                 runtime::path_argument(output + "/compare.csv")});
     }
     return runs[0].faults.empty() && runs[1].faults.empty() ? 0 : runtime::kExitSafeStop;
   } catch (const std::exception& e) {

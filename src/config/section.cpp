@@ -208,6 +208,40 @@ std::string Section::text_or(const std::string& key, const std::string& fallback
   return e->value.scalar;
 }
 
+namespace {
+/// Refuses an empty path and one holding a control character (bytes 0x00-0x1f, 0x7f).
+void check_path(const Value& v, const std::string& key_path) {
+  if (v.scalar.empty()) throw ConfigError(v.mark, key_path, "expected a path, got an empty string");
+  for (std::size_t i = 0; i < v.scalar.size(); ++i) {
+    const auto c = static_cast<unsigned char>(v.scalar[i]);
+    if (c < 0x20 || c == 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02x", c);
+      throw ConfigError(v.mark, key_path,
+                        std::string("expected a path without control characters, got byte ") + hex + " at offset " +
+                            std::to_string(i) + " of \"" + excerpt(v.scalar) + "\"");
+    }
+  }
+}
+}  // namespace
+
+std::string Section::path(const std::string& key, const KeySpec& spec) const {
+  record(key, {"path", "", "no control characters", "", spec.doc});
+  const auto& e = require(key, "a path");
+  if (!e.value.is_scalar()) throw ConfigError(e.value.mark, key_path(key), "expected a path (a string), got " + show(e.value));
+  check_path(e.value, key_path(key));
+  return e.value.scalar;
+}
+
+std::string Section::path_or(const std::string& key, const std::string& fallback, const KeySpec& spec) const {
+  record(key, {"path", "", "no control characters", fallback.empty() ? "\"\"" : fallback, spec.doc});
+  const Value::Entry* e = entry(key);
+  if (!e || e->value.is_null()) return fallback;
+  if (!e->value.is_scalar()) throw ConfigError(e->value.mark, key_path(key), "expected a path (a string), got " + show(e->value));
+  check_path(e->value, key_path(key));
+  return e->value.scalar;
+}
+
 std::string Section::choice(const std::string& key, const std::vector<std::string>& choices, const KeySpec& spec) const {
   record(key, {"string", "", "one of: " + join(choices, ", "), "", spec.doc});
   const auto& e = require(key, ("one of: " + join(choices, ", ")).c_str());

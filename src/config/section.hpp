@@ -80,6 +80,10 @@ class Section {
   bool boolean_or(const std::string& key, bool fallback, const KeySpec& spec) const;
   std::string text(const std::string& key, const KeySpec& spec) const;
   std::string text_or(const std::string& key, const std::string& fallback, const KeySpec& spec) const;
+  /// A file or directory path: a non-empty string without control characters (a newline or an
+  /// escape in a path would corrupt the files and terminal lines that name it).
+  std::string path(const std::string& key, const KeySpec& spec) const;
+  std::string path_or(const std::string& key, const std::string& fallback, const KeySpec& spec) const;
   /// A string restricted to `choices`.
   std::string choice(const std::string& key, const std::vector<std::string>& choices, const KeySpec& spec) const;
   std::string choice_or(const std::string& key, const std::string& fallback,

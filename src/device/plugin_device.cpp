@@ -452,7 +452,7 @@ DeviceInfo info_of(const csc_device_info& c, const csc_device_plugin& t, const c
 }  // namespace
 
 std::unique_ptr<Device> make_plugin_device(const config::Section& cfg, const DeviceContext& ctx) {
-  const std::string name = cfg.text(
+  const std::string name = cfg.path(
       "plugin", {"driver library: a name N (libcsc_device_N.so in $CSC_DEVICE_PLUGIN_PATH, then "
                  "<executable>/../lib/csc_teleop/devices, then the dynamic linker's path) or a path to a .so "
                  "(relative: to the trial file)"});

@@ -127,13 +127,11 @@ void read_security(const config::Section& network, transport::SecuritySettings& 
     // Still documented in the config reference (generated from the schema of the shipped
     // scenarios, which cannot carry credentials): all six are required in the section.
     for (const auto& k : kSecurityKeys)
-      schema.record(network.key_path("security") + "." + k.key, {"string", "", "", "", k.doc});
+      schema.record(network.key_path("security") + "." + k.key, {"path", "", "no control characters", "", k.doc});
     return;
   }
   for (const auto& k : kSecurityKeys) {
-    std::string v = s->text_or(k.key, sec.*k.field, {k.doc});
-    if (s->has(k.key) && v.empty()) s->fail(k.key, "expected a file path, got an empty string");
-    sec.*k.field = v;
+    sec.*k.field = s->path_or(k.key, sec.*k.field, {k.doc});
   }
   from = *s;
 }
@@ -396,7 +394,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
                       "(they share a DDS participant); a node's `process:` key overrides"}) == "per_host";
   }
   if (auto o = top.optional_section("output", {"where recordings go"}))
-    t->output_dir = o->text_or("dir", "runs/" + t->id, {"directory of recordings and summaries"});
+    t->output_dir = o->path_or("dir", "runs/" + t->id, {"directory of recordings and summaries"});
   else
     t->output_dir = "runs/" + t->id;
 

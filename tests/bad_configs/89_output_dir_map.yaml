@@ -1,6 +1,6 @@
 # Malformed trial file for tests/unit/test_bad_config_corpus.cpp: an output directory given as a map.
 # Made from config/ch6_every_option.yaml by that one change; the loader must refuse it as declared below.
-# expect: key=output.dir line=67 message="expected a string"
+# expect: key=output.dir line=67 message="expected a path (a string), got a map"
 # Every optional section of a trial file written out, on the Ch 6 delayed scenario of
 # ch6_delay.yaml (Theorem 6.2, T = 0.5 s, Eq 6.47 gains): what a lab's trial file looks like
 # when it names its deployment. The values are the defaults except where a comment says

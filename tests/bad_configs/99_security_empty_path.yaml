@@ -1,6 +1,6 @@
 # Malformed trial file for tests/unit/test_bad_config_corpus.cpp: an empty DDS-Security path.
 # Made from config/ch6_every_option.yaml by that one change; the loader must refuse it as declared below.
-# expect: key=network.security.identity_ca line=56 message="expected a file path"
+# expect: key=network.security.identity_ca line=56 message="expected a path, got an empty string"
 # Every optional section of a trial file written out, on the Ch 6 delayed scenario of
 # ch6_delay.yaml (Theorem 6.2, T = 0.5 s, Eq 6.47 gains): what a lab's trial file looks like
 # when it names its deployment. The values are the defaults except where a comment says

@@ -49,3 +49,11 @@ csc_test_pch(test_install)
 add_dependencies(test_install csc-sim csc-launch csc-node csc_device_omni_sim csc_device_qube_servo2_sim)
 gtest_discover_tests(test_install DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 900)
+
+# Trial files whose paths and strings hold shell syntax: nothing runs, every tool works or refuses.
+add_executable(test_hostile_paths test_hostile_paths.cpp)
+target_link_libraries(test_hostile_paths PRIVATE csc_test_deps)
+csc_test_pch(test_hostile_paths)
+add_dependencies(test_hostile_paths csc-launch csc-master csc-slave csc-operator csc-sim csc-compare csc-tune)
+gtest_discover_tests(test_hostile_paths DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)

@@ -16,6 +16,8 @@
 #include <thread>
 #include <vector>
 
+#include "runtime/child_process.hpp"
+
 namespace csc::test {
 
 struct ProcessResult {
@@ -72,28 +74,10 @@ inline std::vector<pid_t> kill_our_csc_processes() {
   return ours;
 }
 
-/// In a forked child, before exec: tags the environment (see run_tag()).
-inline void tag_child_environment() {
-  const std::string& t = run_tag();
-  const auto eq = t.find('=');
-  setenv(t.substr(0, eq).c_str(), t.substr(eq + 1).c_str(), 1);
-}
-
-/// Starts argv[0] with arguments in the background (tagged, output to `output_file`); the
-/// caller waits for it. Returns the pid.
+/// Starts argv[0] with arguments in the background (tagged, output to `output_file`) through
+/// the runtime's own child-process path (no shell); the caller waits for it. Returns the pid.
 inline pid_t spawn_tagged(const std::vector<std::string>& argv, const std::string& output_file) {
-  const pid_t pid = fork();
-  if (pid != 0) return pid;
-  tag_child_environment();
-  if (FILE* f = std::fopen(output_file.c_str(), "w")) {
-    dup2(fileno(f), STDOUT_FILENO);
-    dup2(fileno(f), STDERR_FILENO);
-  }
-  std::vector<char*> a;
-  for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-  a.push_back(nullptr);
-  execv(a[0], a.data());
-  _exit(127);
+  return runtime::start_child(argv, {output_file, false, false, {run_tag()}});
 }
 
 /// Waits up to `timeout` for `pid`; SIGKILLs it after that. Exit status, or -1 if killed.
