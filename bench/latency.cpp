@@ -1,62 +1,49 @@
-// csc-teleop — one-way stream latency of the Fast DDS transport against raw Fast DDS.
+// csc-teleop — one-way stream latency of the DDS transport against the raw vendor API, on Fast
+// DDS and on Cyclone DDS.
 //
-// Same process, two participants per variant, UDP loopback only (the transport's confined QoS:
-// UDPv4 whitelisted to 127.0.0.1, unicast locators and initial peers, no multicast, no SHM,
-// data sharing off), intraprocess delivery off, 1 kHz, CompositeSample with 6 composites and
-// 12 states.
-//  (a) ours: stamp_ns just before Publisher::publish() → arrival_ns set when the sample is
-//      pushed into the subscriber's hand-off ring (ring → sender thread → write → UDP →
-//      listener → take → convert → push);
-//  (b) raw:  stamp just before filling the same generated type and DataWriter::write() in the
-//      loop thread → CLOCK_MONOTONIC right after take_next_sample() in on_data_available.
-// Both variants run interleaved in blocks so that background load hits them alike.
+// Same process, two participants per variant (configured like the transport's: UDP loopback
+// only, unicast, no SHM, no data sharing; Fast DDS intraprocess delivery off), 1 kHz,
+// CompositeSample with 6 composites and 12 states.
+//  (a) ours: stamp just before Publisher::publish() in the loop thread → arrival_ns set when the
+//      sample is pushed into the subscriber's hand-off ring (ring → sender thread → write → UDP
+//      → listener → take → decode → push);
+//  (b) raw: stamp just before filling the wire type and writing it from the loop thread →
+//      CLOCK_MONOTONIC right after the take in the reader's listener.
+// Variants run interleaved in blocks so that background load hits them alike, under several
+// scheduling configurations; the table gives each one's median and p99, and ours against the
+// BEST raw configuration of the same vendor measured in the same run (whatever scheduling makes
+// the raw path fastest).
 //
-// Configurations: [1] every thread SCHED_OTHER; [2] loop thread SCHED_FIFO 80, sender threads
-// SCHED_OTHER (what csc_node does); [3] loop SCHED_FIFO 80, senders SCHED_FIFO 79. Fast DDS's
-// own threads are SCHED_OTHER in all of them.
-//
-// Usage: bench_latency [samples per variant = 5000] [block = 250]
+// Usage: bench_latency [samples per variant and configuration = 4000] [block = 250] [vendors]
 #include <pthread.h>
 #include <sched.h>
 #include <time.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
-#include <stdexcept>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <fastdds/dds/domain/DomainParticipant.hpp>
-#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
-#include <fastdds/dds/publisher/DataWriter.hpp>
-#include <fastdds/dds/publisher/Publisher.hpp>
-#include <fastdds/dds/subscriber/DataReader.hpp>
-#include <fastdds/dds/subscriber/DataReaderListener.hpp>
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <fastdds/dds/subscriber/Subscriber.hpp>
-#include <fastdds/dds/topic/Topic.hpp>
-#include <fastdds/dds/topic/TypeSupport.hpp>
-
-#include "csc_msgs.h"
-#include "csc_msgsPubSubTypes.h"
-#include "transport/fastdds/fastdds_qos.hpp"
+#include "raw_dds.hpp"
+#include "runtime/network_transport.hpp"
+#include "transport/dds/dds_limits.hpp"
+#include "transport/dds/dds_transport.hpp"
 #include "transport/fastdds/fastdds_transport.hpp"
 
 namespace {
 
-using namespace csc::transport;
-namespace dds = eprosima::fastdds::dds;
-namespace detail = csc::transport::fastdds_detail;
+using namespace csc;
+using transport::Sample;
+using transport::StreamKind;
 
 constexpr std::uint16_t kN = 6;
 constexpr std::uint16_t kExtra = 12;
-constexpr std::int64_t kPeriodNs = 1'000'000;  // 1 kHz
+constexpr std::int64_t kPeriodNs = 1'000'000;
 constexpr int kWarmup = 200;
 
 void sleep_until(std::int64_t t) {
@@ -76,7 +63,7 @@ bool wait_until(Pred pred, int timeout_ms) {
 
 struct Stats {
   std::size_t n = 0;
-  double median_us = 0, p90_us = 0, p99_us = 0, max_us = 0, min_us = 0;
+  double median_us = 0, p99_us = 0, max_us = 0;
 };
 
 Stats stats(std::vector<std::int64_t> v) {
@@ -85,201 +72,152 @@ Stats stats(std::vector<std::int64_t> v) {
   if (v.empty()) return s;
   std::sort(v.begin(), v.end());
   const auto at = [&](double q) {
-    return static_cast<double>(v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))]) / 1000.0;
+    return static_cast<double>(v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))]) /
+           1000.0;
   };
-  s.min_us = static_cast<double>(v.front()) / 1000.0;
   s.median_us = at(0.5);
-  s.p90_us = at(0.9);
   s.p99_us = at(0.99);
   s.max_us = static_cast<double>(v.back()) / 1000.0;
   return s;
 }
 
-// --- (a) ours --------------------------------------------------------------------------------
-struct Ours {
-  std::unique_ptr<FastDdsTransport> a, b;
-  std::unique_ptr<FastDdsPublisher> pub;
-  std::unique_ptr<FastDdsSubscriber> sub;
-  std::vector<std::int64_t> lat;
-  std::uint64_t seq = 0, sent = 0;
-  bool record = false;
-
-  explicit Ours(const NetworkSettings& s) {
-    a = std::make_unique<FastDdsTransport>(s, "csc-bench-ours-pub");
-    b = std::make_unique<FastDdsTransport>(s, "csc-bench-ours-sub");
-    TopicSpec t;
-    t.topic = "csc_bench_ours";
-    t.kind = StreamKind::Composite;
-    t.node = "master";
-    pub = a->open_publisher(t);
-    t.node = "slave";
-    sub = b->open_subscriber(t);
-    if (!wait_until([&] { return pub->matched() >= 1 && sub->matched() >= 1; }, 5000))
-      throw std::runtime_error("ours: no match within 5 s");
-  }
-
-  void drain() {
-    Sample r;
-    while (sub->pop(r))
-      if (record && lat.size() < lat.capacity()) lat.push_back(r.arrival_ns - r.h.stamp_ns);
-  }
-
-  void run(int count, std::int64_t& deadline) {
-    Sample s;
-    s.n = kN;
-    s.n_extra = kExtra;
-    for (int i = 0; i < kN + kExtra; ++i) s.v[i] = 0.001 * i;
-    for (int i = 0; i < count; ++i) {
-      deadline += kPeriodNs;
-      sleep_until(deadline);
-      s.h.seq = seq++;
-      s.h.stamp_ns = monotonic_ns();
-      pub->publish(s);
-      sent += record ? 1 : 0;
-      drain();
-    }
-  }
-};
-
-// --- (b) raw Fast DDS ------------------------------------------------------------------------
-struct Raw final : public dds::DataReaderListener {
-  dds::DomainParticipant* pw = nullptr;
-  dds::DomainParticipant* pr = nullptr;
-  int idw = -1, idr = -1;
-  int domain = 0;
-  dds::DataWriter* writer = nullptr;
-  dds::DataReader* reader = nullptr;
-  csc::msg::CompositeSample out, in;
-  dds::SampleInfo info;
-  std::vector<std::int64_t> lat;  // preallocated; filled by the listener thread
-  std::atomic<std::size_t> n_lat{0};
-  std::atomic<bool> record{false};
-  std::uint64_t seq = 0, sent = 0;
-
-  Raw(const NetworkSettings& s, std::size_t capacity) : domain(s.domain) {
-    lat.resize(capacity);
-    out.s().reserve(16);
-    out.state().reserve(32);
-    in.s().reserve(16);
-    in.state().reserve(32);
-    auto* f = dds::DomainParticipantFactory::get_instance();
-    idw = detail::acquire_participant_id(s.domain, s.interfaces);
-    pw = f->create_participant(static_cast<dds::DomainId_t>(s.domain),
-                               detail::participant_qos(s, "csc-bench-raw-pub", idw));
-    idr = detail::acquire_participant_id(s.domain, s.interfaces);
-    pr = f->create_participant(static_cast<dds::DomainId_t>(s.domain),
-                               detail::participant_qos(s, "csc-bench-raw-sub", idr));
-    if (pw == nullptr || pr == nullptr) throw std::runtime_error("raw: participant");
-    for (auto* p : {pw, pr}) dds::TypeSupport(new csc::msg::CompositeSamplePubSubType()).register_type(p);
-    const std::string type = "csc::msg::CompositeSample";
-    auto* tw = pw->create_topic("csc_bench_raw", type, dds::TOPIC_QOS_DEFAULT);
-    auto* tr = pr->create_topic("csc_bench_raw", type, dds::TOPIC_QOS_DEFAULT);
-    writer = pw->create_publisher(detail::publisher_qos(s.partition))
-                 ->create_datawriter(tw, detail::stream_writer_qos());
-    reader = pr->create_subscriber(detail::subscriber_qos(s.partition))
-                 ->create_datareader(tr, detail::stream_reader_qos(), this,
-                                     dds::StatusMask::data_available());
-    if (writer == nullptr || reader == nullptr) throw std::runtime_error("raw: endpoints");
-    if (!wait_until(
-            [&] {
-              dds::PublicationMatchedStatus pm;
-              dds::SubscriptionMatchedStatus sm;
-              writer->get_publication_matched_status(pm);
-              reader->get_subscription_matched_status(sm);
-              return pm.current_count >= 1 && sm.current_count >= 1;
-            },
-            5000))
-      throw std::runtime_error("raw: no match within 5 s");
-  }
-
-  ~Raw() override {
-    auto* f = dds::DomainParticipantFactory::get_instance();
-    if (reader != nullptr) reader->set_listener(nullptr);
-    for (auto* p : {pw, pr}) {
-      if (p == nullptr) continue;
-      p->delete_contained_entities();
-      f->delete_participant(p);
-    }
-    if (idw >= 0) detail::release_participant_id(domain, idw);
-    if (idr >= 0) detail::release_participant_id(domain, idr);
-  }
-
-  void on_data_available(dds::DataReader* r) override {
-    while (r->take_next_sample(&in, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      const std::int64_t now = monotonic_ns();
-      if (!info.valid_data || !record.load(std::memory_order_relaxed)) continue;
-      const std::size_t i = n_lat.load(std::memory_order_relaxed);
-      if (i < lat.size()) {
-        lat[i] = now - in.h().stamp_ns();
-        n_lat.store(i + 1, std::memory_order_release);
-      }
-    }
-  }
-
-  void run(int count, std::int64_t& deadline) {
-    double v[kN + kExtra];
-    for (int i = 0; i < kN + kExtra; ++i) v[i] = 0.001 * i;
-    out.node("master");
-    for (int i = 0; i < count; ++i) {
-      deadline += kPeriodNs;
-      sleep_until(deadline);
-      out.h().seq(seq++);
-      out.h().stamp_ns(monotonic_ns());
-      out.s().assign(v, v + kN);
-      out.state().assign(v + kN, v + kN + kExtra);
-      writer->write(&out);
-      sent += record ? 1 : 0;
-    }
-  }
-};
-
-void print_row(const char* name, const Stats& s, std::uint64_t sent) {
-  std::printf("| %-38s | %6zu | %6llu | %8.1f | %8.1f | %8.1f | %8.1f | %8.1f |\n", name, s.n,
-              static_cast<unsigned long long>(sent - s.n), s.min_us, s.median_us,
-              s.p90_us, s.p99_us, s.max_us);
+Sample bench_sample() {
+  Sample s;
+  s.n = kN;
+  s.n_extra = kExtra;
+  for (int i = 0; i < kN + kExtra; ++i) s.v[i] = 0.001 * i;
+  return s;
 }
 
+/// A variant: writes one sample per call from the calling (loop) thread, records latencies.
+class Variant {
+ public:
+  virtual ~Variant() = default;
+  virtual void send(std::uint64_t seq) = 0;
+  virtual void collect() = 0;  ///< the loop's drain (ours) or nothing (raw: its listener records)
+  void start_recording(std::size_t n) {
+    lat_.assign(n, 0);
+    n_lat_.store(0);
+    sent_ = 0;
+    record_.store(true);
+  }
+  void stop_recording() { record_.store(false); }
+  Stats result() const {
+    return stats(std::vector<std::int64_t>(lat_.begin(), lat_.begin() + static_cast<std::ptrdiff_t>(n_lat_.load())));
+  }
+  std::uint64_t sent() const { return sent_; }
 
-/// One measured configuration: warm-up, then `samples` per variant in interleaved blocks.
-void measure(const char* title, Ours& ours, Raw& raw, int samples, int block) {
-  std::int64_t deadline = monotonic_ns();
-  ours.record = false;
-  raw.record = false;
-  ours.run(kWarmup, deadline);
-  raw.run(kWarmup, deadline);
+ protected:
+  void note(std::int64_t latency_ns) {
+    if (!record_.load(std::memory_order_relaxed)) return;
+    const std::size_t i = n_lat_.load(std::memory_order_relaxed);
+    if (i < lat_.size()) {
+      lat_[i] = latency_ns;
+      n_lat_.store(i + 1, std::memory_order_release);
+    }
+  }
+  bool recording() const { return record_.load(std::memory_order_relaxed); }
+  std::uint64_t sent_ = 0;
+
+ private:
+  std::vector<std::int64_t> lat_;
+  std::atomic<std::size_t> n_lat_{0};
+  std::atomic<bool> record_{false};
+};
+
+class Ours final : public Variant {
+ public:
+  Ours(const std::string& vendor, const transport::NetworkSettings& s) {
+    a_ = runtime::make_network_transport(s, "csc-bench-ours-pub");
+    b_ = runtime::make_network_transport(s, "csc-bench-ours-sub");
+    auto& da = dynamic_cast<transport::dds::DdsTransport&>(*a_);
+    auto& db = dynamic_cast<transport::dds::DdsTransport&>(*b_);
+    transport::TopicSpec t;
+    t.topic = "csc_bench_ours_" + vendor;
+    t.kind = StreamKind::Composite;
+    t.node = "master";
+    pub_ = da.open_publisher(t);
+    t.node = "slave";
+    t.instance = "master";
+    sub_ = db.open_subscriber(t);
+    if (!wait_until([&] { return pub_->matched() >= 1 && sub_->matched() >= 1; }, 5000))
+      throw std::runtime_error("ours: no match within 5 s");
+  }
+  void send(std::uint64_t seq) override {
+    s_.h.seq = seq;
+    s_.h.stamp_ns = transport::monotonic_ns();
+    pub_->publish(s_);
+    sent_ += recording() ? 1 : 0;
+    collect();
+  }
+  void collect() override {
+    Sample r;
+    while (sub_->pop(r)) note(r.arrival_ns - r.h.stamp_ns);
+  }
+  transport::dds::DdsTransport& publisher_transport() { return dynamic_cast<transport::dds::DdsTransport&>(*a_); }
+  std::uint64_t dropped() const { return pub_->dropped() + sub_->dropped(); }
+
+ private:
+  std::unique_ptr<transport::Transport> a_, b_;
+  std::unique_ptr<transport::dds::DdsPublisher> pub_;
+  std::unique_ptr<transport::dds::DdsSubscriber> sub_;
+  Sample s_ = bench_sample();
+};
+
+class Raw final : public Variant {
+ public:
+  Raw(const std::string& vendor, const transport::NetworkSettings& s) {
+    pw_ = bench::make_raw_participant(vendor, s, "csc-bench-raw-pub");
+    pr_ = bench::make_raw_participant(vendor, s, "csc-bench-raw-sub");
+    const std::string topic = "csc_bench_raw_" + vendor;
+    w_ = pw_->add_writer(topic, StreamKind::Composite, "master");
+    r_ = pr_->add_reader(topic, StreamKind::Composite, [this](const bench::RawSample& x) { note(x.arrival_ns - x.stamp_ns); });
+    if (!wait_until([&] { return pw_->writer_matched(w_) >= 1 && pr_->reader_matched(r_) >= 1; }, 5000))
+      throw std::runtime_error("raw: no match within 5 s");
+  }
+  void send(std::uint64_t seq) override {
+    s_.h.seq = seq;
+    s_.h.stamp_ns = transport::monotonic_ns();
+    pw_->write(w_, s_);
+    sent_ += recording() ? 1 : 0;
+  }
+  void collect() override {}
+
+ private:
+  std::unique_ptr<bench::RawParticipant> pw_, pr_;
+  int w_ = -1, r_ = -1;
+  Sample s_ = bench_sample();
+};
+
+void run(Variant& v, int count, std::int64_t& deadline, std::uint64_t& seq) {
+  for (int i = 0; i < count; ++i) {
+    deadline += kPeriodNs;
+    sleep_until(deadline);
+    v.send(seq++);
+  }
+}
+
+/// Warm-up, then `samples` per variant in interleaved blocks; returns {ours, raw}.
+std::pair<Stats, Stats> measure(Ours& ours, Raw& raw, int samples, int block) {
+  std::int64_t deadline = transport::monotonic_ns();
+  std::uint64_t seq = 0;
+  run(ours, kWarmup, deadline, seq);
+  run(raw, kWarmup, deadline, seq);
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  ours.drain();
-  ours.lat.clear();
-  ours.lat.reserve(static_cast<std::size_t>(samples));
-  ours.sent = raw.sent = 0;
-  raw.n_lat = 0;
-  ours.record = true;
-  raw.record = true;
-  deadline = monotonic_ns();
+  ours.collect();
+  ours.start_recording(static_cast<std::size_t>(samples) + 16);
+  raw.start_recording(static_cast<std::size_t>(samples) + 16);
+  deadline = transport::monotonic_ns();
   for (int done = 0; done < samples; done += block) {
     const int n = std::min(block, samples - done);
-    raw.run(n, deadline);
-    ours.run(n, deadline);
+    run(raw, n, deadline, seq);
+    run(ours, n, deadline, seq);
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  ours.drain();
-  raw.record = false;
-  ours.record = false;
-
-  const Stats a = stats(ours.lat);
-  const Stats b = stats(std::vector<std::int64_t>(
-      raw.lat.begin(), raw.lat.begin() + static_cast<std::ptrdiff_t>(raw.n_lat.load())));
-  double load[3] = {0, 0, 0};
-  if (getloadavg(load, 3) < 0) load[0] = -1;
-  std::printf("\n%s (loadavg %.2f)\n", title, load[0]);
-  std::printf("| %-38s | %6s | %6s | %8s | %8s | %8s | %8s | %8s |\n", "variant", "n", "lost",
-              "min us", "median", "p90", "p99", "max");
-  std::printf("|%s|\n", std::string(118, '-').c_str());
-  print_row("(a) ours publish() -> ring push", a, ours.sent);
-  print_row("(b) raw write() -> on_data_available", b, raw.sent);
-  std::printf("ratio ours/raw: median %.2f, p90 %.2f, p99 %.2f, max %.2f (target median <= 1.5)\n",
-              a.median_us / b.median_us, a.p90_us / b.p90_us, a.p99_us / b.p99_us,
-              a.max_us / b.max_us);
+  ours.collect();
+  ours.stop_recording();
+  raw.stop_recording();
+  return {ours.result(), raw.result()};
 }
 
 bool set_self_fifo(int priority) {
@@ -288,53 +226,88 @@ bool set_self_fifo(int priority) {
   return pthread_setschedparam(pthread_self(), priority > 0 ? SCHED_FIFO : SCHED_OTHER, &sp) == 0;
 }
 
+bool pin_self(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (cpu < 0) {
+    for (unsigned c = 0; c < std::thread::hardware_concurrency(); ++c) CPU_SET(c, &set);
+  } else {
+    CPU_SET(static_cast<unsigned>(cpu), &set);
+  }
+  return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
+}
+
+struct Config {
+  const char* name;
+  int loop_fifo;    ///< 0: SCHED_OTHER
+  int sender_fifo;  ///< ours only
+  int cpu;          ///< the loop's CPU (and ours' sender's), -1: any
+};
+
+void bench_vendor(const std::string& vendor, int samples, int block) {
+  transport::NetworkSettings s;
+  s.backend = vendor;
+  s.domain = 100 + static_cast<int>(::getpid() % 100);
+  s.partition = "bench-" + std::to_string(::getpid()) + "-" + vendor;
+  s.interfaces = {"127.0.0.1"};
+  // Every entity (so every middleware thread) is created while this thread is SCHED_OTHER.
+  Ours ours(vendor, s);
+  Raw raw(vendor, s);
+  const Config configs[] = {{"[1] every thread SCHED_OTHER", 0, 0, -1},
+                            {"[2] loop SCHED_FIFO 80, sender SCHED_OTHER", 80, 0, -1},
+                            {"[3] loop SCHED_FIFO 80, sender SCHED_FIFO 79", 80, 79, -1},
+                            {"[4] as [2], loop and sender on CPU 1", 80, 0, 1},
+                            {"[5] as [1], loop and sender on CPU 1", 0, 0, 1}};
+  std::vector<std::pair<Stats, Stats>> results;
+  std::vector<const Config*> done;
+  for (const Config& c : configs) {
+    if (c.loop_fifo > 0 && !set_self_fifo(c.loop_fifo)) {
+      std::printf("  %s: skipped (SCHED_FIFO not permitted)\n", c.name);
+      continue;
+    }
+    ours.publisher_transport().set_sender_priority(c.sender_fifo);
+    ours.publisher_transport().set_sender_cpu(c.cpu);
+    pin_self(c.cpu);
+    results.push_back(measure(ours, raw, samples, block));
+    done.push_back(&c);
+    set_self_fifo(0);
+    pin_self(-1);
+  }
+  ours.publisher_transport().set_sender_priority(0);
+  ours.publisher_transport().set_sender_cpu(-1);
+  double best_raw_median = 1e18, best_raw_p99 = 1e18;
+  for (const auto& r : results) {
+    best_raw_median = std::min(best_raw_median, r.second.median_us);
+    best_raw_p99 = std::min(best_raw_p99, r.second.p99_us);
+  }
+  std::printf("\n%s: one-way latency, us (%d samples per variant and configuration, interleaved blocks of %d)\n",
+              vendor.c_str(), samples, block);
+  std::printf("| %-44s | %9s | %9s | %9s | %9s | %9s | %9s | %6s |\n", "configuration", "raw med", "raw p99",
+              "ours med", "ours p99", "med/best", "p99/best", "lost");
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const auto& [o, r] = results[i];
+    std::printf("| %-44s | %9.1f | %9.1f | %9.1f | %9.1f | %8.2fx | %8.2fx | %6llu |\n", done[i]->name, r.median_us,
+                r.p99_us, o.median_us, o.p99_us, o.median_us / best_raw_median, o.p99_us / best_raw_p99,
+                static_cast<unsigned long long>(static_cast<std::size_t>(samples) - std::min<std::size_t>(o.n, samples)));
+  }
+  std::printf("best raw: median %.1f us, p99 %.1f us (targets: ours median <= 1.5x, p99 <= 2x); ours dropped %llu\n",
+              best_raw_median, best_raw_p99, static_cast<unsigned long long>(ours.dropped()));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int samples = argc > 1 ? std::max(100, std::atoi(argv[1])) : 5000;
+  const int samples = argc > 1 ? std::max(100, std::atoi(argv[1])) : 4000;
   const int block = argc > 2 ? std::max(50, std::atoi(argv[2])) : 250;
-
-  NetworkSettings s;
-  s.domain = 100 + static_cast<int>(::getpid() % 100);
-  s.partition = "bench-" + std::to_string(::getpid());
-  s.interfaces = {"127.0.0.1"};
-  s.shared_memory = false;
-
-  FastDdsTransport::set_intraprocess_delivery(false);
+  std::vector<std::string> vendors;
+  std::stringstream vs(argc > 3 ? argv[3] : "fastdds,cyclonedds");
+  for (std::string v; std::getline(vs, v, ',');) vendors.push_back(v);
+  transport::FastDdsTransport::set_intraprocess_delivery(false);
+  std::printf("bench_latency: same process, 2 participants per variant, UDP loopback (confined), 1 kHz, "
+              "CompositeSample %u+%u doubles, %u CPUs\n",
+              kN, kExtra, std::thread::hardware_concurrency());
   try {
-    // Every entity (and so every Fast DDS thread) is created while this thread is SCHED_OTHER.
-    const auto t0 = monotonic_ns();
-    Ours ours(s);
-    const auto t1 = monotonic_ns();
-    Raw raw(s, static_cast<std::size_t>(samples) + 16);
-    const auto t2 = monotonic_ns();
-    std::printf("one-way latency, same process, 2 participants per variant, UDP loopback "
-                "(confined), 1 kHz, CompositeSample %u+%u doubles, %d samples per variant and "
-                "configuration (+%d warm-up), interleaved blocks of %d, %u CPUs\n",
-                kN, kExtra, samples, kWarmup, block, std::thread::hardware_concurrency());
-    std::printf("match (participants created -> writer/reader matched): ours %.1f ms, raw %.1f ms\n",
-                static_cast<double>(t1 - t0) / 1e6, static_cast<double>(t2 - t1) / 1e6);
-
-    measure("[1] default scheduling: every thread SCHED_OTHER", ours, raw, samples, block);
-
-    // As a node runs: loop thread SCHED_FIFO 80 (raw writes from it); the sender threads were
-    // created by a SCHED_OTHER thread. Fast DDS's own threads stay SCHED_OTHER throughout.
-    if (set_self_fifo(80)) {
-      measure("[2] loop SCHED_FIFO 80, ours' sender SCHED_OTHER (as csc_node runs today)", ours,
-              raw, samples, block);
-      if (ours.a->set_sender_priority(79))
-        measure("[3] loop SCHED_FIFO 80, ours' sender SCHED_FIFO 79 (set_sender_priority)", ours,
-                raw, samples, block);
-    } else {
-      std::printf("\n[2], [3] skipped: SCHED_FIFO not permitted\n");
-    }
-    set_self_fifo(0);
-    ours.a->set_sender_priority(0);
-    std::printf("\nours: publisher dropped %llu, rejected %llu, write errors %llu; subscriber dropped %llu\n",
-                static_cast<unsigned long long>(ours.pub->dropped()),
-                static_cast<unsigned long long>(ours.pub->rejected()),
-                static_cast<unsigned long long>(ours.pub->write_errors()),
-                static_cast<unsigned long long>(ours.sub->dropped()));
+    for (const auto& v : vendors) bench_vendor(v, samples, block);
   } catch (const std::exception& e) {
     set_self_fifo(0);
     std::fprintf(stderr, "bench_latency: %s\n", e.what());

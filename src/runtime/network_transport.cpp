@@ -7,22 +7,46 @@
 
 namespace csc::runtime {
 
-std::unique_ptr<transport::Transport> make_network_transport(const transport::NetworkSettings& settings,
+namespace {
+
+using transport::NetworkSettings;
+using MakeTransport = std::unique_ptr<transport::dds::DdsTransport> (*)(const NetworkSettings&, const std::string&,
+                                                                         bool local_delivery);
+
+/// The DDS implementations, by `network.backend` name: one line per backend folder
+/// (transport/<name>/), the rest of a backend is the DDS core's (transport/dds/).
+struct Backend {
+  const char* name;
+  MakeTransport make;
+};
+const Backend kBackends[] = {
+    {"fastdds",
+     [](const NetworkSettings& s, const std::string& p, bool local_delivery) -> std::unique_ptr<transport::dds::DdsTransport> {
+       // Nodes sharing the participant hand samples over inside the process.
+       if (local_delivery) transport::FastDdsTransport::set_intraprocess_delivery(true);
+       return std::make_unique<transport::FastDdsTransport>(s, p);
+     }},
+    {"cyclonedds",
+     [](const NetworkSettings& s, const std::string& p, bool) -> std::unique_ptr<transport::dds::DdsTransport> {
+       return std::make_unique<transport::CycloneDdsTransport>(s, p);  // delivers locally always
+     }},
+};
+
+}  // namespace
+
+std::unique_ptr<transport::Transport> make_network_transport(const NetworkSettings& settings,
                                                              const std::string& participant, bool local_delivery) {
-  if (settings.backend == "fastdds") {
-    // The node's control handlers never publish on their own channel, the case that makes
-    // intraprocess delivery re-enter a writer (fastdds_transport.hpp).
-    if (local_delivery) transport::FastDdsTransport::set_intraprocess_delivery(true);
-    return std::make_unique<transport::FastDdsTransport>(settings, participant);
+  std::string names;
+  for (const auto& b : kBackends) {
+    if (settings.backend == b.name) return b.make(settings, participant, local_delivery);
+    names += (names.empty() ? "" : ", ") + std::string(b.name);
   }
-  if (settings.backend == "cyclonedds") return std::make_unique<transport::CycloneDdsTransport>(settings, participant);
-  throw std::invalid_argument("network.backend '" + settings.backend +
-                              "' cannot connect separate processes; use fastdds or cyclonedds (inprocess is for csc-sim)");
+  throw std::invalid_argument("network.backend '" + settings.backend + "' cannot connect separate processes; use " +
+                              names + " (inprocess is for csc-sim)");
 }
 
 bool set_transport_sender_priority(transport::Transport& t, int priority) {
-  if (auto* f = dynamic_cast<transport::FastDdsTransport*>(&t)) return f->set_sender_priority(priority);
-  if (auto* c = dynamic_cast<transport::CycloneDdsTransport*>(&t)) return c->set_sender_priority(priority);
+  if (auto* d = dynamic_cast<transport::dds::DdsTransport*>(&t)) return d->set_sender_priority(priority);
   return false;
 }
 

@@ -8,13 +8,22 @@
 #include <string>
 #include <vector>
 
-#include "support/keyed_topics.hpp"
 #include "transport/inprocess.hpp"
 
 namespace {
 
 using namespace csc::transport;
-using csc::test::keyed_spec;
+
+/// Spec of a stream endpoint: `node` writes, `instance` is the writer a reader selects.
+TopicSpec keyed_spec(const std::string& topic, StreamKind kind, const std::string& node, const std::string& instance) {
+  TopicSpec t;
+  t.topic = topic;
+  t.kind = kind;
+  t.node = node;
+  t.instance = instance;
+  t.queue_capacity = 1024;
+  return t;
+}
 
 struct Got {
   std::vector<std::uint64_t> a, b;  // seq of the samples of writer A (source 1), B (source 2)
@@ -51,7 +60,8 @@ TEST(InProcessKeys, SubscriberReceivesOnlyItsWritersInstance) {
     ASSERT_TRUE(pb->publish(s));
     net.deliver(static_cast<std::int64_t>(k) * 1'000'000);
   }
-  const auto seq = csc::test::iota_seq(n);
+  std::vector<std::uint64_t> seq;
+  for (std::uint64_t k = 0; k < n; ++k) seq.push_back(k);
   const Got ga = drain(*sa), gb = drain(*sb), gall = drain(*all), gnone = drain(*none);
   EXPECT_EQ(ga.a, seq);
   EXPECT_TRUE(ga.b.empty());

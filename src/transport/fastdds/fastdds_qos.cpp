@@ -21,38 +21,14 @@
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/utils/md5.h>
 
+#include "transport/dds/network_checks.hpp"
+
 namespace csc::transport::fastdds_detail {
 
-namespace dds = eprosima::fastdds::dds;
+namespace fdds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
 
 namespace {
-
-/// Parses a dotted IPv4 literal (host byte order). False for anything else (names, IPv6, ...).
-bool parse_ipv4(const std::string& text, std::uint32_t& out) {
-  in_addr a{};
-  if (text.empty() || inet_pton(AF_INET, text.c_str(), &a) != 1) return false;
-  out = ntohl(a.s_addr);
-  return true;
-}
-
-bool is_multicast(std::uint32_t a) { return (a >> 28) == 0xE; }
-
-/// IPv4 addresses of the local interfaces (host byte order).
-std::set<std::uint32_t> local_ipv4_addresses() {
-  std::set<std::uint32_t> out;
-  ifaddrs* list = nullptr;
-  if (getifaddrs(&list) != 0) return out;
-  for (ifaddrs* i = list; i != nullptr; i = i->ifa_next) {
-    if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET) continue;
-    sockaddr_in sin{};
-    std::copy_n(reinterpret_cast<const unsigned char*>(i->ifa_addr), sizeof(sin),
-                reinterpret_cast<unsigned char*>(&sin));
-    out.insert(ntohl(sin.sin_addr.s_addr));
-  }
-  freeifaddrs(list);
-  return out;
-}
 
 rtps::Locator_t udp_locator(const std::string& address, std::uint32_t port) {
   rtps::Locator_t l;
@@ -96,13 +72,13 @@ rtps::Locator_t shm_locator() {
   return l;
 }
 
-void base_endpoint(dds::ReliabilityQosPolicyKind reliability, std::int32_t depth,
-                   std::int32_t max_instances, dds::ReliabilityQosPolicy& rel,
-                   dds::DurabilityQosPolicy& dur, dds::HistoryQosPolicy& hist,
-                   dds::ResourceLimitsQosPolicy& res, dds::DataSharingQosPolicy& ds) {
+void base_endpoint(fdds::ReliabilityQosPolicyKind reliability, std::int32_t depth,
+                   std::int32_t max_instances, fdds::ReliabilityQosPolicy& rel,
+                   fdds::DurabilityQosPolicy& dur, fdds::HistoryQosPolicy& hist,
+                   fdds::ResourceLimitsQosPolicy& res, fdds::DataSharingQosPolicy& ds) {
   rel.kind = reliability;
-  dur.kind = dds::VOLATILE_DURABILITY_QOS;
-  hist.kind = dds::KEEP_LAST_HISTORY_QOS;
+  dur.kind = fdds::VOLATILE_DURABILITY_QOS;
+  hist.kind = fdds::KEEP_LAST_HISTORY_QOS;
   hist.depth = depth;
   res.max_instances = max_instances;
   res.max_samples_per_instance = depth;
@@ -111,75 +87,13 @@ void base_endpoint(dds::ReliabilityQosPolicyKind reliability, std::int32_t depth
   ds.off();
 }
 
-std::mutex g_ids_mutex;
-std::set<std::pair<int, int>> g_ids;  // (domain, participant id) used in this process
-
-bool port_free(std::uint32_t address_host_order, std::uint32_t port) {
-  const int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd < 0) return false;
-  sockaddr_in sin{};
-  sin.sin_family = AF_INET;
-  sin.sin_port = htons(static_cast<std::uint16_t>(port));
-  sin.sin_addr.s_addr = htonl(address_host_order);
-  const bool ok = ::bind(fd, reinterpret_cast<const sockaddr*>(&sin), sizeof(sin)) == 0;
-  ::close(fd);
-  return ok;
-}
-
 }  // namespace
 
-std::string join(const std::vector<std::string>& v) {
-  std::string out;
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    if (i) out += ",";
-    out += v[i];
-  }
-  return out;
-}
+void validate(const NetworkSettings& s) { csc::transport::dds::validate_network(s, "fastdds"); }
 
-void validate(const NetworkSettings& s) {
-  if (!s.backend.empty() && s.backend != "fastdds")
-    throw std::invalid_argument("network.backend is '" + s.backend +
-                                "' but a Fast DDS transport was requested");
-  if (s.domain < 0 || s.domain > kMaxDomain)
-    throw std::invalid_argument("network.domain " + std::to_string(s.domain) +
-                                " is outside 0.." + std::to_string(kMaxDomain));
-  if (s.partition.find_first_of("*?[]\\") != std::string::npos)
-    throw std::invalid_argument("network.partition '" + s.partition +
-                                "' contains DDS wildcard characters (*?[]\\): it would match "
-                                "other trials' partitions");
-  if (s.interfaces.empty())
-    throw std::invalid_argument(
-        "network.interfaces is empty: at least one interface address is required "
-        "(an empty whitelist would make Fast DDS use every interface)");
-  const std::set<std::uint32_t> local = local_ipv4_addresses();
-  for (const auto& i : s.interfaces) {
-    std::uint32_t a = 0;
-    if (!parse_ipv4(i, a))
-      throw std::invalid_argument("network.interfaces: '" + i +
-                                  "' is not a dotted IPv4 address (e.g. 127.0.0.1); "
-                                  "interface names are not accepted");
-    if (a == INADDR_ANY || a == INADDR_BROADCAST || is_multicast(a))
-      throw std::invalid_argument("network.interfaces: '" + i +
-                                  "' is not a unicast interface address");
-    if (local.count(a) == 0)
-      throw std::invalid_argument("network.interfaces: '" + i +
-                                  "' is not an address of any interface of this host");
-  }
-  if (s.security.enabled()) check_security_files(s.security);
-  for (const auto& p : s.peers) {
-    std::uint32_t a = 0;
-    if (!parse_ipv4(p, a))
-      throw std::invalid_argument("network.peers: '" + p +
-                                  "' is not a dotted IPv4 address (e.g. 192.168.1.12)");
-    if (a == INADDR_ANY || a == INADDR_BROADCAST || is_multicast(a))
-      throw std::invalid_argument("network.peers: '" + p + "' is not a unicast address");
-  }
-}
-
-dds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::string& name,
+fdds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::string& name,
                                           int participant_id) {
-  dds::DomainParticipantQos q;  // library defaults, not the (XML-overridable) factory default
+  fdds::DomainParticipantQos q;  // library defaults, not the (XML-overridable) factory default
   q.name(name.c_str());
 
   auto& tr = q.transport();
@@ -246,48 +160,48 @@ dds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::s
   return q;
 }
 
-dds::DataWriterQos stream_writer_qos() {
-  dds::DataWriterQos q;
+fdds::DataWriterQos stream_writer_qos() {
+  fdds::DataWriterQos q;
   // A stream writer writes one instance: its own node (the key).
-  base_endpoint(dds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, 1, q.reliability(),
+  base_endpoint(fdds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, 1, q.reliability(),
                 q.durability(), q.history(), q.resource_limits(), q.data_sharing());
-  q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
+  q.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
   return q;
 }
 
-dds::DataReaderQos stream_reader_qos() {
-  dds::DataReaderQos q;
+fdds::DataReaderQos stream_reader_qos() {
+  fdds::DataReaderQos q;
   // Keep-last kStreamDepth per instance, one instance per writer node of the topic.
-  base_endpoint(dds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, kStreamInstances, q.reliability(),
+  base_endpoint(fdds::BEST_EFFORT_RELIABILITY_QOS, kStreamDepth, kStreamInstances, q.reliability(),
                 q.durability(), q.history(), q.resource_limits(), q.data_sharing());
   return q;
 }
 
-dds::DataWriterQos control_writer_qos(std::int32_t depth, std::int32_t max_instances) {
-  dds::DataWriterQos q;
-  base_endpoint(dds::RELIABLE_RELIABILITY_QOS, depth, max_instances, q.reliability(),
+fdds::DataWriterQos control_writer_qos(std::int32_t depth, std::int32_t max_instances) {
+  fdds::DataWriterQos q;
+  base_endpoint(fdds::RELIABLE_RELIABILITY_QOS, depth, max_instances, q.reliability(),
                 q.durability(), q.history(), q.resource_limits(), q.data_sharing());
-  q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
+  q.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
   // Repair a lost command within ~100 ms instead of the default 3 s heartbeat.
   q.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, 100'000'000u);
   return q;
 }
 
-dds::DataReaderQos control_reader_qos(std::int32_t depth, std::int32_t max_instances) {
-  dds::DataReaderQos q;
-  base_endpoint(dds::RELIABLE_RELIABILITY_QOS, depth, max_instances, q.reliability(),
+fdds::DataReaderQos control_reader_qos(std::int32_t depth, std::int32_t max_instances) {
+  fdds::DataReaderQos q;
+  base_endpoint(fdds::RELIABLE_RELIABILITY_QOS, depth, max_instances, q.reliability(),
                 q.durability(), q.history(), q.resource_limits(), q.data_sharing());
   return q;
 }
 
-dds::PublisherQos publisher_qos(const std::string& partition) {
-  dds::PublisherQos q;
+fdds::PublisherQos publisher_qos(const std::string& partition) {
+  fdds::PublisherQos q;
   if (!partition.empty()) q.partition().push_back(partition.c_str());
   return q;
 }
 
-dds::SubscriberQos subscriber_qos(const std::string& partition) {
-  dds::SubscriberQos q;
+fdds::SubscriberQos subscriber_qos(const std::string& partition) {
+  fdds::SubscriberQos q;
   if (!partition.empty()) q.partition().push_back(partition.c_str());
   return q;
 }
@@ -296,28 +210,25 @@ int acquire_participant_id(int domain, const std::vector<std::string>& interface
   std::vector<std::uint32_t> addrs;
   for (const auto& i : interfaces) {
     std::uint32_t a = 0;
-    if (parse_ipv4(i, a)) addrs.push_back(a);
+    if (csc::transport::dds::parse_ipv4(i, a)) addrs.push_back(a);
   }
-  std::lock_guard<std::mutex> lock(g_ids_mutex);
-  for (int id = 0; id < kParticipantIdRange; ++id) {
-    if (g_ids.count({domain, id})) continue;
-    bool free = true;
+  // Fast DDS binds its unicast receive sockets to each interface address.
+  const int id = csc::transport::dds::acquire_participant_slot(domain, 0, [&](int candidate) {
     for (auto a : addrs)
-      free = free && port_free(a, metatraffic_unicast_port(domain, id)) &&
-             port_free(a, user_unicast_port(domain, id));
-    if (!free) continue;
-    g_ids.insert({domain, id});
-    return id;
-  }
-  throw std::runtime_error("fastdds: no free participant id in 0.." +
-                           std::to_string(kParticipantIdRange - 1) + " for domain " +
-                           std::to_string(domain) + " on [" + join(interfaces) +
-                           "] (ports in use by other participants)");
+      if (!csc::transport::dds::udp_port_free(a, metatraffic_unicast_port(domain, candidate)) ||
+          !csc::transport::dds::udp_port_free(a, user_unicast_port(domain, candidate)))
+        return false;
+    return true;
+  });
+  if (id < 0)
+    throw std::runtime_error("fastdds: no free participant id in 0.." + std::to_string(kParticipantIdRange - 1) +
+                             " for domain " + std::to_string(domain) + " on [" + csc::transport::dds::join(interfaces) +
+                             "] (ports in use by other participants)");
+  return id;
 }
 
 void release_participant_id(int domain, int participant_id) noexcept {
-  std::lock_guard<std::mutex> lock(g_ids_mutex);
-  g_ids.erase({domain, participant_id});
+  csc::transport::dds::release_participant_slot(domain, participant_id);
 }
 
 }  // namespace csc::transport::fastdds_detail

@@ -16,52 +16,28 @@
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
 
+#include "transport/dds/dds_limits.hpp"
 #include "transport/transport.hpp"
 
 namespace csc::transport::fastdds_detail {
 
-/// Participant ids 0..kParticipantIdRange-1 are probed for a free port pair and listed as
-/// initial peers (Fast DDS's own automatic id is a process-wide counter that never goes back,
-/// so a long-lived process would drift out of any finite peer list).
-/// 32: a 4 × 4 trial has 12 nodes and the launcher on one host (ports stay inside the domain's
-/// block: 7400 + 250 d + 10 + 2 id < 7400 + 250 (d + 1) for id < 120).
-inline constexpr int kParticipantIdRange = 32;
-inline constexpr int kMaxDomain = 232;
+// The shared bounds, depths, timing, topic names and ports: transport/dds/dds_limits.hpp.
+using dds::kAnnouncementPeriodMs;
+using dds::kCommandDepth;
+using dds::kLeaseDurationS;
+using dds::kMaxPosition;
+using dds::kMaxPrimary;
+using dds::kMaxState;
+using dds::kStatusDepth;
+using dds::kStatusInstances;
+using dds::kStreamDepth;
+using dds::kStreamInstances;
+inline constexpr int kParticipantIdRange = dds::kParticipantRange;
+inline std::uint32_t metatraffic_unicast_port(int domain, int id) { return dds::discovery_unicast_port(domain, id); }
+inline std::uint32_t user_unicast_port(int domain, int id) { return dds::data_unicast_port(domain, id); }
 
-/// IDL bounds (idl/csc_msgs.idl).
-inline constexpr std::size_t kMaxPrimary = 16;   ///< CompositeSample.s, ForceSample.f
-inline constexpr std::size_t kMaxState = 32;     ///< CompositeSample.state
-inline constexpr std::size_t kMaxPosition = 16;  ///< NodeStatus.position
-
-inline constexpr std::int32_t kStreamDepth = 8;
-/// Instances (writer nodes) a stream reader holds: a topic has at most as many writers as the
-/// trial has nodes (12 in the scale trials); sized well above for larger trials.
-inline constexpr std::int32_t kStreamInstances = 64;
-inline constexpr std::int32_t kStatusDepth = 1;
-inline constexpr std::int32_t kCommandDepth = 16;
-
-/// SPDP timing. Fast DDS 2.9 does not answer a newly discovered participant with its own
-/// DATA(p) (StatelessWriter::matched_reader_add resends nothing): a participant that starts
-/// after the peer's initial announcements (5 × 100 ms) waits for the peer's next periodic one,
-/// 3 s by default. 500 ms bounds that wait; the lease stays well above it.
-inline constexpr std::int32_t kAnnouncementPeriodMs = 500;
-inline constexpr std::int32_t kLeaseDurationS = 10;
-
-inline constexpr const char* kStatusTopic = "csc_status";
-inline constexpr const char* kCommandTopic = "csc_command";
-
-/// RTPS well-known ports (PB 7400, DG 250, PG 2, d1 10, d3 11).
-inline std::uint32_t metatraffic_unicast_port(int domain, int participant_id) {
-  return static_cast<std::uint32_t>(7400 + 250 * domain + 10 + 2 * participant_id);
-}
-inline std::uint32_t user_unicast_port(int domain, int participant_id) {
-  return static_cast<std::uint32_t>(7400 + 250 * domain + 11 + 2 * participant_id);
-}
-
-/// Throws std::invalid_argument with a clear message when `s` cannot be used: backend not
-/// "fastdds", domain outside 0..232, no interface, an interface or peer that is not a dotted
-/// IPv4 unicast address, an interface address that no local interface has, a partition with
-/// DDS wildcard characters.
+/// Throws std::invalid_argument with a clear message when `s` cannot be used by Fast DDS
+/// (dds::validate_network with vendor "fastdds").
 void validate(const NetworkSettings& s);
 
 /// Confined participant QoS: no builtin transports, one UDPv4 transport whitelisted to
@@ -94,8 +70,5 @@ void release_participant_id(int domain, int participant_id) noexcept;
 /// permissions against permissions_ca, the permissions' validity) and returns the first
 /// problem, naming its file; "" when every check passes (security_diagnosis.cpp).
 std::string diagnose_security(const SecuritySettings& s);
-
-/// "a, b, c" of a list, for messages.
-std::string join(const std::vector<std::string>& v);
 
 }  // namespace csc::transport::fastdds_detail
