@@ -19,3 +19,5 @@ endforeach()
 # The plugin tests load the in-tree driver plugins and spawn nodes.
 add_dependencies(test_rt_device_plugins csc_device_omni_sim csc_device_qube_servo2_sim csc_device_geomagic_touch
   csc_device_quanser_qube_servo2 csc_fake_hd csc_fake_hil csc-sim csc-slave csc-master csc-operator)
+# The loop's zero-allocation test runs over every DDS backend by name (make_network_transport).
+target_link_libraries(test_rt_loop_no_alloc PRIVATE csc_node)

@@ -18,7 +18,7 @@
 #include "runtime/recorder.hpp"
 #include "runtime/trial.hpp"
 #include "support/reference.hpp"
-#include "transport/fastdds/fastdds_transport.hpp"
+#include "runtime/network_transport.hpp"
 #include "transport/inprocess.hpp"
 
 // ---- counting interposers (only the flagged thread is counted) ------------------------------
@@ -178,17 +178,21 @@ TEST(RealTimePath, TicksAllocateAndLockNothingInProcess) {
   EXPECT_GT(recs[1]->rows_written(), 2900u);  // the loop really recorded
 }
 
-TEST(RealTimePath, LoopThreadAllocatesAndLocksNothingOverFastDds) {
-  // Master and slave over Fast DDS (loopback only), a real periodic loop for 1.5 s.
+/// Every node of the Ch 6 trial over one DDS backend (loopback only), each on its own
+/// participant, in a real periodic loop for 1.5 s: the loop thread allocates and locks nothing
+/// while samples cross DDS (the rings, the sender thread and the listeners do the rest).
+class RealTimePathOverDds : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RealTimePathOverDds, LoopThreadAllocatesAndLocksNothing) {
   const int domain = 60 + static_cast<int>(getpid() % 40);
-  const std::string part = "rtalloc-" + std::to_string(getpid());
+  const std::string part = "rtalloc-" + std::to_string(getpid()) + "-" + GetParam();
   auto trial = runtime::load_trial(test::source_path("config/ch6_omni.yaml"),
-                                   {"network.domain=" + std::to_string(domain), "network.partition=" + part,
-                                    "safety.peer_timeout_s=5"});
+                                   {"network.backend=" + GetParam(), "network.domain=" + std::to_string(domain),
+                                    "network.partition=" + part, "safety.peer_timeout_s=5"});
   std::vector<std::unique_ptr<transport::Transport>> tr;
   std::vector<std::unique_ptr<runtime::NodeRuntime>> rts;
   for (auto& n : trial->nodes) {
-    tr.push_back(std::make_unique<transport::FastDdsTransport>(trial->network, "rtalloc-" + n.name));
+    tr.push_back(runtime::make_network_transport(trial->network, "rtalloc-" + n.name));
     rts.push_back(std::make_unique<runtime::NodeRuntime>(n.spec, *n.device, *n.law, *tr.back()));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // discovery
@@ -213,3 +217,6 @@ TEST(RealTimePath, LoopThreadAllocatesAndLocksNothingOverFastDds) {
   EXPECT_GT(rts[2]->input_counters(0).received, 1000u);
   EXPECT_GT(rts[1]->input_counters(1).received, 1000u);
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, RealTimePathOverDds, ::testing::Values("fastdds", "cyclonedds"),
+                         [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
