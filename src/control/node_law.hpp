@@ -21,8 +21,10 @@ class Section;
 
 namespace csc::control {
 
-/// Most inputs or outputs a node has.
-inline constexpr int kMaxPorts = 8;
+/// Most inputs or outputs a node has: a k × l multilateral slave has 2k inputs, so k ≤ 8 and
+/// l ≤ 15. The cost is memory, not time (a tick touches only the ports a node has): LawStep
+/// holds one Sample per possible output, ~5.5 kB per node at 16 (2.8 kB at 8).
+inline constexpr int kMaxPorts = 16;
 /// Most signals a law records.
 inline constexpr int kMaxLawColumns = 48;
 

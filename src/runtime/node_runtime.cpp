@@ -92,7 +92,9 @@ void NodeRuntime::reset_inputs(std::int64_t t0_ns) {
     in.steady_since_ns = 0;
     in.silent = false;
     in.out_of_band_since_ns = -1;
+    in.warned = false;
   }
+  delay_warnings_ = {};
   fault_value_ = 0.0;
   fault_joint_ = -1;
   fault_velocity_ = false;
@@ -178,6 +180,13 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
     }
     in.last_latency_ns = wrapping_sub_ns(wrapping_sub_ns(s.arrival_ns, s.h.stamp_ns), in.stamp_correction_ns());
     in.latency.add(in.last_latency_ns);
+    // Stale: it spent longer in transit (a starved receiver's socket queue) than a link may.
+    // Only once a round trip gave the sender's clock offset: before that a peer's stamps on
+    // another clock say nothing about the transit.
+    if (spec_.safety.max_latency_ns > 0 && in.offset.valid && in.last_latency_ns > spec_.safety.max_latency_ns) {
+      ++in.counters.rejected_stale;
+      continue;
+    }
     // A gap longer than half the peer timeout (or the first sample) restarts the steadiness clock.
     const transport::Sample* prev = in.line->last_arrived();
     if (!prev || s.arrival_ns - prev->arrival_ns > steady_gap_ns()) in.steady_since_ns = s.arrival_ns;
@@ -188,6 +197,20 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
     in.last_delay_ns = wrapping_sub_ns(wrapping_sub_ns(now_ns, c->h.stamp_ns), in.stamp_correction_ns());
     in.age.add(in.last_delay_ns);
   }
+}
+
+void NodeRuntime::note_delay_warning(std::int64_t now_ns, int i, double delay_s) noexcept {
+  Input& in = inputs_[static_cast<std::size_t>(i)];
+  DelayWarnings& w = delay_warnings_;
+  w.worst_excess_s = std::max(w.worst_excess_s, std::abs(delay_s - static_cast<double>(in.spec.design_delay_ns) * 1e-9));
+  if (in.warned || now_ns - in.out_of_band_since_ns < spec_.safety.delay_hold_ns) return;
+  in.warned = true;  // one trip per excursion out of the band
+  if (w.trips == 0) {
+    w.first_at_s = static_cast<double>(now_ns - t0_ns_) * 1e-9;
+    w.first_input = i;
+    w.first_delay_s = delay_s;
+  }
+  ++w.trips;
 }
 
 void NodeRuntime::enter_fault(Fault f, int input) noexcept {
@@ -246,15 +269,19 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
       const std::int64_t err = in.last_delay_ns - in.spec.design_delay_ns;
       if (err > spec_.safety.delay_band_ns || err < -spec_.safety.delay_band_ns) {
         if (in.out_of_band_since_ns < 0) in.out_of_band_since_ns = now_ns;
-        if (now_ns - in.out_of_band_since_ns >= spec_.safety.delay_hold_ns &&
-            fault_.load(std::memory_order_relaxed) == Fault::None) {
+        const double delay_s = static_cast<double>(in.last_delay_ns) * 1e-9;
+        if (spec_.safety.delay_warn_only) {
+          note_delay_warning(now_ns, static_cast<int>(i), delay_s);
+        } else if (now_ns - in.out_of_band_since_ns >= spec_.safety.delay_hold_ns &&
+                   fault_.load(std::memory_order_relaxed) == Fault::None) {
           fault_t_ns_ = now_ns;
           fault_gain_ = gain_;
-          fault_value_ = static_cast<double>(in.last_delay_ns) * 1e-9;
+          fault_value_ = delay_s;
           enter_fault(Fault::DelayOutOfBand, static_cast<int>(i));
         }
       } else {
         in.out_of_band_since_ns = -1;
+        in.warned = false;
       }
     }
   }

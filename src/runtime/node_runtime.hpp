@@ -68,10 +68,17 @@ struct SafetySettings {
   std::int64_t reengage_ramp_ns = 1'000'000'000;  ///< safety gain ramps 0 → 1 over this time (0: switch)
   /// Delay guard: the delay an input's samples are seen with (visible tick − sender stamp, the
   /// clock offset corrected from round trips: injected delay + network latency) may differ from
-  /// the design delay by at most this much, ns; outside the band for `delay_hold_ns` the node
-  /// ramps its command to zero and stays safe (Fault::DelayOutOfBand). 0: off.
+  /// the design delay by at most this much, ns; outside the band for `delay_hold_ns` the guard
+  /// trips: with `delay_warn_only` the node keeps running and reports it (delay_warnings()),
+  /// otherwise it ramps its command to zero and stays safe (Fault::DelayOutOfBand). 0: off.
   std::int64_t delay_band_ns = 0;
   std::int64_t delay_hold_ns = 100'000'000;
+  /// The guard's trip only warns (the default check of the design's delay assumption).
+  bool delay_warn_only = false;
+  /// A received sample whose one-way latency (arrival − sender stamp, the clock offset corrected
+  /// once a round trip was measured) exceeds this is discarded and counted (rejected_stale):
+  /// stale control data is never shown to the law late. 0: off.
+  std::int64_t max_latency_ns = 0;
   /// Delay guard action `redesign`: instead of staying safe, the trial re-designs the gains for
   /// the measured delay; every node ramps to its safe state, switches to the new gains at a
   /// common trial time and ramps back in (schedule_redesign). At most this many times per run.
@@ -144,6 +151,7 @@ struct InputCounters {
   std::uint64_t rejected_nonfinite = 0;
   std::uint64_t rejected_fingerprint = 0;
   std::uint64_t rejected_shape = 0;
+  std::uint64_t rejected_stale = 0;  ///< older than SafetySettings::max_latency_ns on arrival
   std::uint64_t backend_dropped = 0;
   std::uint64_t peer_losses = 0;  ///< times this input's peer went silent for more than peer_timeout
   transport::DelayLineCounters delay;
@@ -234,6 +242,18 @@ class NodeRuntime {
   /// Ticks late by more than half the peer timeout (the node's own stall): each restarted the
   /// peer watchdogs instead of declaring the peers lost.
   std::uint64_t own_stalls() const noexcept { return own_stalls_; }
+  /// Delay guard trips that only warned (SafetySettings::delay_warn_only): how many excursions
+  /// out of the band lasted the hold time, the first one's trial time, input and measured
+  /// delay, and the largest |measured − design| delay seen outside the band.
+  struct DelayWarnings {
+    std::uint64_t trips = 0;
+    double first_at_s = 0;
+    int first_input = -1;
+    double first_delay_s = 0;
+    double worst_excess_s = 0;
+  };
+  /// Read after the loop stopped, or racily (counts only) by the status thread.
+  const DelayWarnings& delay_warnings() const noexcept { return delay_warnings_; }
   /// True while the safety gain ramps in (after a re-engagement or a join).
   bool ramping_in() const noexcept { return engage_ == Engage::RampIn; }
   /// True when the run began with join() rather than start().
@@ -274,6 +294,7 @@ class NodeRuntime {
     std::int64_t steady_since_ns = 0;      ///< arrival that ended the last gap > peer_timeout/2
     bool silent = false;                   ///< no arrival for more than peer_timeout now
     std::int64_t out_of_band_since_ns = -1;  ///< delay guard: first tick outside the band, -1: inside
+    bool warned = false;                      ///< delay guard (warn only): this excursion counted
     ClockOffset offset;
     /// What to subtract from (receiver time − sender stamp): 0 while the clocks look shared.
     std::int64_t stamp_correction_ns() const noexcept { return offset.shared_clock() ? 0 : offset.offset_ns; }
@@ -289,6 +310,8 @@ class NodeRuntime {
   void send(Output& out, const transport::Sample& s, bool faulty) noexcept;
   void drain(Input& in, std::int64_t now_ns) noexcept;
   void enter_fault(Fault f, int input) noexcept;
+  /// Delay guard, warn only: input `i` is out of the band at `now_ns` with `delay_s`.
+  void note_delay_warning(std::int64_t now_ns, int i, double delay_s) noexcept;
   /// True when every watched input arrives steadily and shows a value that arrived after its
   /// last gap (see the engagement note at the top).
   bool watched_inputs_steady(std::int64_t now_ns) const noexcept;
@@ -333,6 +356,7 @@ class NodeRuntime {
   int fault_joint_ = -1;
   bool fault_velocity_ = false;
   SendFaultCounters send_fault_counters_;
+  DelayWarnings delay_warnings_;
   int law_columns_ = 0;
   bool device_zeroed_ = false;
   // Re-design (schedule_redesign): the plan is written before `pending_` is released; the loop

@@ -46,7 +46,8 @@ TrialNode* Trial::node(const std::string& name) {
 
 bool same_network_settings(const transport::NetworkSettings& a, const transport::NetworkSettings& b) {
   return a.backend == b.backend && a.domain == b.domain && a.partition == b.partition && a.interfaces == b.interfaces &&
-         a.peers == b.peers && a.shared_memory == b.shared_memory && a.security == b.security;
+         a.peers == b.peers && a.shared_memory == b.shared_memory && a.receive_buffer_bytes == b.receive_buffer_bytes &&
+         a.security == b.security;
 }
 
 const ProcessGroup* Trial::process(const std::string& name) const {
@@ -76,6 +77,44 @@ void check_identifier(const config::Section& s, const std::string& key, const st
       s.fail(key, "expected letters, digits, '_' or '-', got \"" + config::excerpt(v) + "\"");
 }
 
+/// Default band of the delay check: the visible delay is the injected one plus the network and
+/// up to a period of quantisation; a VM stall of a few ms passes, a standing queue does not.
+constexpr std::int64_t kDefaultDelayBandNs = 10'000'000;
+
+/// `safety.delay_guard`: absent, the design's delay assumption is checked with the default band
+/// and a trip only warns (node log, status message, summary); `off` turns even that off; a map
+/// sets the band and what a trip does (safe_state by default, or redesign, or warn).
+void read_delay_guard(const config::Section& s, Trial& t) {
+  if (const config::Value* v = s.raw("delay_guard"); v != nullptr && v->is_scalar()) {
+    if (v->scalar != "off")
+      throw config::ConfigError(v->mark, s.key_path("delay_guard"),
+                                "expected a map {band_s, hold_s, action} or off, got \"" + config::excerpt(v->scalar) + "\"");
+    s.document("delay_guard", {"map or off", "", "", "absent: band 10 ms, action warn",
+                               "check of the design delay per input; off: no check"});
+    t.safety.delay_band_ns = 0;
+    t.safety.delay_warn_only = false;
+    return;
+  }
+  auto g = s.optional_section("delay_guard", {"check of the design delay per input (absent: band 10 ms, warn; off: none)"});
+  if (!g) return;
+  t.safety.delay_band_ns = static_cast<std::int64_t>(std::llround(
+      g->number("band_s", {"s", 0, 60, true, "allowed |measured one-way delay - design delay| per input"}) * 1e9));
+  t.safety.delay_hold_ns = static_cast<std::int64_t>(std::llround(
+      g->number_or("hold_s", 0.1, {"s", 0, 60, false, "outside the band this long: the guard trips"}) * 1e9));
+  const std::string action = g->choice_or(
+      "action", "safe_state", {"safe_state", "redesign", "warn"},
+      {"what a trip does: safe_state (stay safe), redesign (every node ramps to zero, switches to gains designed for "
+       "the measured delay at a common time and ramps back in) or warn (log and report, keep running)"});
+  t.safety.redesign = action == "redesign";
+  t.safety.delay_warn_only = action == "warn";
+  t.safety.max_redesigns = static_cast<int>(
+      g->integer_or("max_redesigns", 3, {"", 1, 100, false, "re-designs per run; a trip beyond them stays in the safe state"}));
+  if (t.safety.redesign && !t.arch->supports_redesign())
+    g->fail("action", "architecture " + t.arch->name() +
+                          " cannot re-design its gains for a measured delay (csc_bilateral from design keys can); use "
+                          "safe_state");
+}
+
 // `network:` at the top, and again under a node to override it for that node (a node on
 // another host lists its own interfaces and peers; nodes of one trial may use different DDS
 // implementations, which interoperate on the same topics). Unset keys keep `base`.
@@ -89,6 +128,15 @@ transport::NetworkSettings read_network(const config::Section& n, const transpor
                              {"addresses DDS may use; default loopback only (discovery included)"});
   ns.peers = n.texts_or("peers", base.peers, {"unicast discovery peers (addresses); loopback is always a peer"});
   ns.shared_memory = n.boolean_or("shared_memory", base.shared_memory, {"Fast DDS shared-memory transport (same host only)"});
+  const long rx_kb = n.integer_or(
+      "receive_buffer_kb", static_cast<long>(base.receive_buffer_bytes / 1024),
+      {"KiB", 0, 16384, false,
+       "UDP receive buffer per socket (Fast DDS; 0: the system default; at least 64 when set): small, so a starved "
+       "receiver drops stale samples instead of queueing them"});
+  if (rx_kb > 0 && rx_kb < 64)
+    n.fail("receive_buffer_kb", "expected 0 (the system default) or at least 64 (Fast DDS's largest message), got " +
+                                    std::to_string(rx_kb));
+  ns.receive_buffer_bytes = static_cast<std::uint32_t>(rx_kb) * 1024u;
   if (ns.interfaces.empty()) n.fail("interfaces", "expected at least one address");
   return ns;
 }
@@ -305,7 +353,10 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
       t->report.warnings.push_back("link " + name + " has a time-varying delay (" + p.describe() +
                                    "); the stability report uses its maximum");
 
-  // safety:
+  // safety: (the delay assumption is checked by default: a warning, see read_delay_guard)
+  t->safety.delay_band_ns = kDefaultDelayBandNs;
+  t->safety.delay_warn_only = true;
+  t->safety.max_latency_ns = 50'000'000;
   if (auto s = top.optional_section("safety", {"safe-state settings"})) {
     t->safety.peer_timeout_ns = static_cast<std::int64_t>(
         s->number_or("peer_timeout_s", 0.1, {"s", 0.002, 10, false, "no arrival from a peer for this long: safe state"}) * 1e9);
@@ -323,23 +374,13 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
         1e9);
     t->allow_unstable = s->boolean_or("allow_unstable_design", false,
                                       {"run a design whose true delayed loop is unstable (simulation studies)"});
-    if (auto g = s->optional_section("delay_guard", {"safe state when a link's measured delay leaves the design band"})) {
-      t->safety.delay_band_ns = static_cast<std::int64_t>(std::llround(
-          g->number("band_s", {"s", 0, 60, true, "allowed |measured one-way delay - design delay| per input"}) * 1e9));
-      t->safety.delay_hold_ns = static_cast<std::int64_t>(std::llround(
-          g->number_or("hold_s", 0.1, {"s", 0, 60, false, "outside the band this long: safe state"}) * 1e9));
-      const std::string action = g->choice_or(
-          "action", "safe_state", {"safe_state", "redesign"},
-          {"what a trip does: safe_state (stay safe) or redesign (every node ramps to zero, switches to gains designed "
-           "for the measured delay at a common time and ramps back in)"});
-      t->safety.redesign = action == "redesign";
-      t->safety.max_redesigns = static_cast<int>(g->integer_or(
-          "max_redesigns", 3, {"", 1, 100, false, "re-designs per run; a trip beyond them stays in the safe state"}));
-      if (t->safety.redesign && !t->arch->supports_redesign())
-        g->fail("action", "architecture " + t->arch->name() +
-                              " cannot re-design its gains for a measured delay (csc_bilateral from design keys can); use "
-                              "safe_state");
-    }
+    t->safety.max_latency_ns = static_cast<std::int64_t>(std::llround(
+        s->number_or("max_latency_s", 0.05,
+                     {"s", 0, 10, false,
+                      "a received sample older than this on arrival (transit, not the injected delay) is discarded and "
+                      "counted: a starved receiver never shows the law stale data late (0: off)"}) *
+        1e9));
+    read_delay_guard(*s, *t);
   }
   // The true delayed loop is what the hardware sees: unstable there, the trial is refused
   // whatever the Taylor model says (stable Taylor model: the design assumption is wrong;
@@ -360,6 +401,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
   {
     transport::NetworkSettings base;  // NetworkSettings' defaults: Fast DDS, domain 0, loopback only
     base.partition = "csc-" + t->id;
+    base.receive_buffer_bytes = 64 * 1024;  // a few hundred stream samples, not 200 ms of them
     if (auto n = top.optional_section("network", {"DDS settings of every node"})) {
       t->network = read_network(*n, base);
       read_security(*n, t->network.security, security_source.trial, t->schema);
@@ -512,6 +554,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
        ";reengage_hold_ns=" + std::to_string(t->safety.reengage_hold_ns) +
        ";reengage_ramp_ns=" + std::to_string(t->safety.reengage_ramp_ns) +
        ";delay_band_ns=" + std::to_string(t->safety.delay_band_ns) + ";delay_hold_ns=" + std::to_string(t->safety.delay_hold_ns) +
+       (t->safety.delay_warn_only ? ";delay_warn" : "") + ";max_latency_ns=" + std::to_string(t->safety.max_latency_ns) +
        (t->safety.redesign ? ";delay_redesign=" + std::to_string(t->safety.max_redesigns) : std::string()) +
        ";trial=" + t->id;
   t->canonical = c;

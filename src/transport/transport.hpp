@@ -203,6 +203,13 @@ struct NetworkSettings {
   std::vector<std::string> interfaces{"127.0.0.1"};  ///< allowed interface addresses
   std::vector<std::string> peers;            ///< unicast discovery peers (addresses)
   bool shared_memory = false;                ///< Fast DDS shared-memory transport (same host only)
+  /// UDP socket receive buffer, bytes (the kernel doubles it for bookkeeping). Small on
+  /// purpose: a receiver starved of CPU then drops datagrams instead of queueing hundreds of
+  /// milliseconds of stale control data (best-effort streams: the newest sample is what counts).
+  /// 0: the operating system's default. Fast DDS sets it on every socket of the participant;
+  /// Cyclone DDS 0.10 can only raise a socket's buffer above the system default, so there the
+  /// node discards samples older than safety.max_latency_s instead.
+  std::uint32_t receive_buffer_bytes = 0;
   SecuritySettings security;                 ///< DDS-Security; empty: unsecured
 };
 

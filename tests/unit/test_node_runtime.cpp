@@ -829,3 +829,73 @@ TEST(DurationHistogram, WideBinsResolvePercentilesOfLongDelays) {
   ASSERT_GT(age.count(), 900u);
   EXPECT_NEAR(static_cast<double>(age.quantile_ns(0.5)), 500e6, static_cast<double>(age.bin_ns()) + 1);
 }
+
+// The default check of the design's delay assumption only warns: the node keeps its command,
+// counts one trip per excursion that outlasts the hold, and keeps the first one and the largest
+// excess. The same shifted stamps as above.
+TEST(NodeRuntime, TheDefaultDelayCheckWarnsOncePerExcursionAndKeepsRunning) {
+  auto run = [](std::int64_t extra_ns, std::vector<std::pair<std::int64_t, std::int64_t>> windows) {
+    runtime::SafetySettings sf = restart_safety();
+    sf.delay_band_ns = 10 * ms;
+    sf.delay_hold_ns = 50 * ms;
+    sf.delay_warn_only = true;
+    OnePeerNode n(sf, 0.02, [](runtime::NodeSpec& sp) { sp.inputs[0].design_delay_ns = 20 * ms; });
+    n.rt->start(0);
+    double min_gain = 1.0;
+    for (std::int64_t t = 0; t < 900 * ms; t += ms) {
+      auto s = sample(static_cast<std::uint64_t>(t / ms), 1.0, 1);
+      bool shifted = false;
+      for (const auto& [from, len] : windows) shifted = shifted || (t >= from && t < from + len);
+      s.h.stamp_ns = t - (shifted ? extra_ns : 0);
+      n.pub->publish(s);
+      n.net.deliver(t);
+      n.rt->tick(t, 0, 0);
+      min_gain = std::min(min_gain, n.rt->safety_gain());
+    }
+    EXPECT_EQ(n.rt->fault(), runtime::Fault::None);
+    EXPECT_EQ(min_gain, 1.0) << "a warning never touches the command";
+    return n.rt->delay_warnings();
+  };
+  const auto w = run(30 * ms, {{200 * ms, 300 * ms}, {600 * ms, 200 * ms}});
+  EXPECT_EQ(w.trips, 2u);
+  EXPECT_NEAR(w.first_at_s, 0.270, 0.002);
+  EXPECT_EQ(w.first_input, 0);
+  EXPECT_NEAR(w.first_delay_s, 0.050, 0.0015);
+  EXPECT_NEAR(w.worst_excess_s, 0.030, 0.0015);
+  EXPECT_EQ(run(8 * ms, {{200 * ms, 300 * ms}}).trips, 0u) << "inside the band";
+  EXPECT_EQ(run(30 * ms, {{200 * ms, 40 * ms}}).trips, 0u) << "outside the band for less than the hold";
+}
+
+// Stale samples: a Ch 6 trial whose transport takes 6 ms each way, against safety.max_latency_s
+// of 4 ms. The first samples are taken (no round trip yet: their transit cannot be told from a
+// clock offset); once a round trip is measured every later one is discarded and counted, and
+// the master loses its peer. Positive controls: 3 ms of transit, or the check off, take all.
+TEST(NodeRuntime, SamplesOlderThanTheMaximumLatencyAreDiscardedOnceARoundTripIsKnown) {
+  auto run = [](std::int64_t transit_ns, const std::string& max_latency) {
+    auto trial = runtime::load_trial(test::source_path("config/ch6_delay.yaml"), {"safety.max_latency_s=" + max_latency});
+    transport::InProcessNetwork net(transit_ns);
+    std::vector<std::unique_ptr<transport::Transport>> tr;
+    std::vector<std::unique_ptr<runtime::NodeRuntime>> rts;
+    for (auto& n : trial->nodes) {
+      tr.push_back(net.transport_for(n.name));
+      rts.push_back(std::make_unique<runtime::NodeRuntime>(n.spec, *n.device, *n.law, *tr.back()));
+      rts.back()->start(0);
+    }
+    for (int k = 0; k < 2000; ++k)
+      for (auto& rt : rts) {
+        rt->tick(k * ms, 0, 0);
+        net.deliver(k * ms);
+      }
+    return std::make_pair(rts[1]->input_counters(1), rts[1]->fault());  // master, slave_composite
+  };
+  const auto [stale, fault] = run(6 * ms, "0.004");
+  EXPECT_GT(stale.rejected_stale, 1900u);
+  EXPECT_LT(stale.received - stale.rejected_stale, 50u) << "only those before the first round trip";
+  EXPECT_EQ(fault, runtime::Fault::PeerLost);
+  for (const auto& [transit, limit] : {std::make_pair(3 * ms, std::string("0.004")), std::make_pair(6 * ms, std::string("0"))}) {
+    const auto [c, f] = run(transit, limit);
+    EXPECT_EQ(c.rejected_stale, 0u) << transit << " ns transit, max_latency_s " << limit;
+    EXPECT_GT(c.received, 1900u);
+    EXPECT_EQ(f, runtime::Fault::None);
+  }
+}

@@ -185,3 +185,34 @@ TEST(TrialConfig, ToolsExitWithCode2AndWriteNothing) {
   EXPECT_NEAR(y["gains"]["k_m"].as<double>(), -26.268, 1e-3 * 26.268);
   EXPECT_EQ(y["delayed_verdict"].as<std::string>(), "stable");
 }
+
+// The design's delay assumption is checked by default (a warning), a map sets what a trip does,
+// `off` is the explicit opt-out; stale samples are discarded beyond 50 ms unless set otherwise;
+// the UDP receive buffer is 64 KiB unless set otherwise.
+TEST(TrialConfig, TheDelayCheckIsOnByDefaultAndOffOnlyWhenSaid) {
+  const std::string f = test::source_path("config/ch6_delay.yaml");
+  auto d = runtime::load_trial(f, {});
+  EXPECT_EQ(d->safety.delay_band_ns, 10'000'000);
+  EXPECT_TRUE(d->safety.delay_warn_only);
+  EXPECT_FALSE(d->safety.redesign);
+  EXPECT_EQ(d->safety.max_latency_ns, 50'000'000);
+  EXPECT_EQ(d->network.receive_buffer_bytes, 64u * 1024u);
+  for (const auto& n : d->nodes) EXPECT_TRUE(n.spec.safety.delay_warn_only);
+  auto off = runtime::load_trial(f, {"safety.delay_guard=off", "safety.max_latency_s=0", "network.receive_buffer_kb=0"});
+  EXPECT_EQ(off->safety.delay_band_ns, 0);
+  EXPECT_FALSE(off->safety.delay_warn_only);
+  EXPECT_EQ(off->safety.max_latency_ns, 0);
+  EXPECT_EQ(off->network.receive_buffer_bytes, 0u);
+  auto guard = runtime::load_trial(f, {"safety.delay_guard={band_s: 0.05}"});
+  EXPECT_EQ(guard->safety.delay_band_ns, 50'000'000);
+  EXPECT_FALSE(guard->safety.delay_warn_only) << "a configured guard keeps its safe-state action";
+  auto warn = runtime::load_trial(f, {"safety.delay_guard={band_s: 0.02, action: warn}"});
+  EXPECT_TRUE(warn->safety.delay_warn_only);
+  EXPECT_NE(d->fingerprint, off->fingerprint) << "the check is part of the trial's safety settings";
+  try {
+    runtime::load_trial(f, {"network.receive_buffer_kb=16"});
+    FAIL() << "a receive buffer below Fast DDS's largest message was accepted";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("network.receive_buffer_kb"), std::string::npos) << e.what();
+  }
+}

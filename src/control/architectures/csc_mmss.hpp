@@ -17,7 +17,7 @@
 // analyse() says "marginal", and the trial runs with that warning.
 //
 // Design keys (`design:`):
-//   masters: [{a1, a2, b}, …]   k nominal master joints (Eq 10.1), 1 ≤ k ≤ 4 (slave ports)
+//   masters: [{a1, a2, b}, …]   k nominal master joints (Eq 10.1), 1 ≤ k ≤ 8 (slave ports)
 //   slave: {a1, a2, b}           nominal slave joint
 //   environment: {k_e, b_e}      nominal F_e = k_e x_s1 + b_e x_s2, compensated in the slave law
 //                                (Eq 6.26); r_mj = k_e

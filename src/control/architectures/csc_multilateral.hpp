@@ -28,8 +28,8 @@
 // The design delays T_from_* are the default injected link delays (links.masteri_to_slavej,
 // links.slavei_to_masterj); operator links default to 0.
 //
-// Runtime limits (ports per node, control::kMaxPorts = 8): k ≤ 4 (a slave has 2k inputs),
-// l ≤ 7 (a master has 1 + l inputs).
+// Runtime limits (ports per node, control::kMaxPorts = 16): k ≤ 8 (a slave has 2k inputs),
+// l ≤ 15 (a master has 1 + l inputs).
 #pragma once
 
 #include <array>

@@ -27,7 +27,7 @@
 // the law cancels (Eq 12.2 has no F_e term); k_e enters only r_m = k_f k_e and the report's
 // loop (slaves[j].b_e: the analysed environment damping).
 //
-// Runtime limits as Ch 11: k ≤ 4, l ≤ 7.
+// Runtime limits as Ch 11: k ≤ 8, l ≤ 15.
 #pragma once
 
 #include <array>

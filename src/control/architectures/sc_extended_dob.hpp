@@ -32,7 +32,7 @@
 //           R_m<j><i>_x<c> (default k_f [k_e, b_e]), L_m<j>e_<r>, L_s<j>e_<r> (default: solved)}
 // The design delays T_from_* are the default link delays (links.masteri_to_slavej,
 // links.slavei_to_masterj; any delay profile may be injected instead); operator links 0.
-// Runtime limits (kMaxPorts = 8): k ≤ 4, l ≤ 7.
+// Runtime limits (kMaxPorts = 16): k ≤ 8, l ≤ 15.
 #pragma once
 
 #include <array>

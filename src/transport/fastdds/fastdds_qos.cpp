@@ -101,6 +101,8 @@ fdds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::
   tr.user_transports.clear();
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = s.interfaces;
+  // Fast DDS requires each buffer to hold its largest message (maxMessageSize, 65500 bytes).
+  if (s.receive_buffer_bytes > 0) udp->receiveBufferSize = std::max(s.receive_buffer_bytes, udp->maxMessageSize);
   tr.user_transports.push_back(udp);
   if (s.shared_memory)
     tr.user_transports.push_back(
