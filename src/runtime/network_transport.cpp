@@ -50,4 +50,12 @@ bool set_transport_sender_priority(transport::Transport& t, int priority) {
   return false;
 }
 
+bool set_transport_sender_cpu(transport::Transport& t, int cpu) {
+  try {
+    if (auto* d = dynamic_cast<transport::dds::DdsTransport*>(&t)) return d->set_sender_cpu(cpu);
+  } catch (const std::invalid_argument&) {  // no such CPU here: the loop's own pinning warns too
+  }
+  return false;
+}
+
 }  // namespace csc::runtime

@@ -20,4 +20,8 @@ std::unique_ptr<transport::Transport> make_network_transport(const transport::Ne
 /// by make_network_transport. False if the OS refused (EPERM) or the transport has no sender.
 bool set_transport_sender_priority(transport::Transport& t, int priority);
 
+/// Pins the sender thread of a DDS transport to `cpu` (the loop's, runtime.cpu): a publish then
+/// wakes it on the same core, without an inter-processor interrupt. False if refused.
+bool set_transport_sender_cpu(transport::Transport& t, int cpu);
+
 }  // namespace csc::runtime

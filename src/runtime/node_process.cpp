@@ -782,6 +782,9 @@ int run_node(const NodeOptions& opt) {
                                        /*local_delivery=*/nodes.size() > 1);
     if (trial->realtime.sender_priority > 0 && !set_transport_sender_priority(*transport, trial->realtime.sender_priority))
       log->warn("realtime: the DDS sender thread stays SCHED_OTHER (SCHED_FIFO {} refused)", trial->realtime.sender_priority);
+    // The loop's core: the loop's publish wakes the sender there (see DdsTransport::set_sender_cpu).
+    if (trial->realtime.cpu >= 0 && !set_transport_sender_cpu(*transport, trial->realtime.cpu))
+      log->warn("realtime: the DDS sender thread could not be pinned to CPU {}", trial->realtime.cpu);
     return kExitOk;
   });
   if (opened != kExitOk) return opened;
