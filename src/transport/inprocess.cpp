@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "transport/text_checks.hpp"
+
 namespace csc::transport {
 
 struct InProcessNetwork::Topic {
@@ -65,13 +67,18 @@ class InProcessControl final : public ControlChannel {
     auto& c = net_.controls_;
     c.erase(std::remove(c.begin(), c.end(), this), c.end());
   }
+  // Receivers see what a DDS backend hands them: the text checked (text_checks.hpp).
   void publish_status(const NodeStatus& s) override {
+    NodeStatus clean = s;
+    sanitize(clean);
     for (auto* c : net_.controls_)
-      if (c != this && c->status_) c->status_(s, s.stamp_ns + net_.latency_ns_);
+      if (c != this && c->status_) c->status_(clean, clean.stamp_ns + net_.latency_ns_);
   }
   void send_command(const TrialCommand& cmd) override {
+    TrialCommand clean = cmd;
+    sanitize(clean);
     for (auto* c : net_.controls_)
-      if (c != this && c->command_) c->command_(cmd, cmd.stamp_ns + net_.latency_ns_);
+      if (c != this && c->command_) c->command_(clean, clean.stamp_ns + net_.latency_ns_);
   }
   void on_status(std::function<void(const NodeStatus&, std::int64_t)> h) override { status_ = std::move(h); }
   void on_command(std::function<void(const TrialCommand&, std::int64_t)> h) override { command_ = std::move(h); }

@@ -22,6 +22,7 @@
 #include "transport/cyclonedds/cyclonedds_qos.hpp"
 #include "transport/cyclonedds/wire_decode.hpp"
 #include "transport/spsc_ring.hpp"
+#include "transport/text_checks.hpp"
 
 namespace csc::transport {
 
@@ -607,6 +608,7 @@ NodeStatus from_wire(const csc_msg_NodeStatus& m) {
   const std::size_t np = std::min<std::size_t>(m.position._length, kMaxPosition);
   s.position.assign(m.position._buffer, m.position._buffer + np);
   s.message = from_bounded(m.message);
+  sanitize(s);  // peer text: bounded, no control characters (text_checks.hpp)
   return s;
 }
 
@@ -627,6 +629,7 @@ TrialCommand from_wire(const csc_msg_TrialCommand& m) {
   c.stamp_ns = m.stamp_ns;
   c.start_delay_ns = m.start_delay_ns;
   c.reason = from_bounded(m.reason);
+  sanitize(c);  // peer text: bounded, no control characters (text_checks.hpp)
   return c;
 }
 

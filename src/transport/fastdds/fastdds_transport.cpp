@@ -41,6 +41,7 @@
 #include "transport/fastdds/keyed_type.hpp"
 #include "transport/fastdds/wire_decode.hpp"
 #include "transport/spsc_ring.hpp"
+#include "transport/text_checks.hpp"
 
 namespace csc::transport {
 
@@ -656,6 +657,7 @@ NodeStatus from_wire(const csc::msg::NodeStatus& m) {
   s.latency_ms = m.latency_ms();
   s.position = m.position();
   s.message = m.message().to_string();
+  sanitize(s);  // peer text: bounded, no control characters (text_checks.hpp)
   return s;
 }
 
@@ -676,6 +678,7 @@ TrialCommand from_wire(const csc::msg::TrialCommand& m) {
   c.stamp_ns = m.stamp_ns();
   c.start_delay_ns = m.start_delay_ns();
   c.reason = m.reason().to_string();
+  sanitize(c);  // peer text: bounded, no control characters (text_checks.hpp)
   return c;
 }
 

@@ -1,0 +1,67 @@
+#include "transport/text_checks.hpp"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+
+#include "config/utf8.hpp"
+
+namespace csc::transport {
+
+namespace {
+
+constexpr std::string_view kReplacement = "\xEF\xBF\xBD";  // U+FFFD
+constexpr std::string_view kEllipsis = "\xE2\x80\xA6";     // U+2026
+
+/// Code points a terminal acts on or that hide or reorder text: shown as escapes.
+bool is_control(char32_t cp) {
+  return cp < 0x20 || (cp >= 0x7F && cp <= 0x9F) || cp == 0x200E || cp == 0x200F || cp == 0x2028 || cp == 0x2029 ||
+         (cp >= 0x202A && cp <= 0x202E) || (cp >= 0x2066 && cp <= 0x2069);
+}
+
+std::string escape(char32_t cp) {
+  char b[12];
+  if (cp <= 0xFF) std::snprintf(b, sizeof b, "\\x%02x", static_cast<unsigned>(cp));
+  else std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned>(cp));
+  return b;
+}
+
+}  // namespace
+
+std::string sanitize_text(std::string_view in, std::size_t max_bytes) {
+  std::string out;
+  out.reserve(std::min(in.size(), max_bytes) + 8);
+  // Where to cut if the result turns out too long: the last character boundary that leaves
+  // room for the ellipsis.
+  const std::size_t room = max_bytes >= kEllipsis.size() ? max_bytes - kEllipsis.size() : 0;
+  std::size_t cut = 0;
+  for (std::size_t i = 0; i < in.size() && out.size() <= max_bytes;) {
+    char32_t cp = 0;
+    const std::size_t n = config::utf8_sequence(in, i, cp);
+    if (n == 0) out += kReplacement;
+    else if (is_control(cp)) out += escape(cp);
+    else out.append(in.substr(i, n));
+    i += n == 0 ? 1 : n;
+    if (out.size() <= room) cut = out.size();
+  }
+  if (out.size() <= max_bytes) return out;
+  out.resize(cut);
+  if (max_bytes >= kEllipsis.size()) out += kEllipsis;
+  return out;
+}
+
+bool is_clean_text(std::string_view s, std::size_t max_bytes) { return sanitize_text(s, max_bytes) == s; }
+
+void sanitize(NodeStatus& s) {
+  s.node = sanitize_text(s.node, kMaxNodeNameBytes);
+  s.role = sanitize_text(s.role, kMaxRoleBytes);
+  s.message = sanitize_text(s.message, kMaxTextBytes);
+  if (static_cast<std::uint8_t>(s.state) > static_cast<std::uint8_t>(NodeState::Failed)) s.state = NodeState::Starting;
+}
+
+void sanitize(TrialCommand& c) {
+  c.from = sanitize_text(c.from, kMaxNodeNameBytes);
+  c.reason = sanitize_text(c.reason, kMaxTextBytes);
+}
+
+}  // namespace csc::transport
