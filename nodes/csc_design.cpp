@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "cli_common.hpp"
+#include "config/yaml_emit.hpp"
 
 namespace {
 
@@ -57,8 +58,15 @@ void print_text(const csc::runtime::Trial& t) {
 
 void print_yaml(const csc::runtime::Trial& t) {
   const auto& r = t.report;
+  using csc::config::Text;
   YAML::Emitter e;
+  csc::config::start_ascii_yaml(e);
   e.SetDoublePrecision(10);
+  auto texts = [&](const char* key, const std::vector<std::string>& v) {
+    e << YAML::Key << key << YAML::Value << YAML::BeginSeq;
+    for (const auto& s : v) e << Text{s};
+    e << YAML::EndSeq;
+  };
   auto quantities = [&](const char* key, const std::vector<csc::control::Quantity>& v) {
     e << YAML::Key << key << YAML::Value << YAML::BeginMap;
     for (const auto& q : v) e << YAML::Key << q.name << YAML::Value << q.value;
@@ -70,13 +78,13 @@ void print_yaml(const csc::runtime::Trial& t) {
     e << YAML::EndSeq;
   };
   e << YAML::BeginMap;
-  e << YAML::Key << "trial" << YAML::Value << t.id;
-  e << YAML::Key << "architecture" << YAML::Value << r.architecture;
-  e << YAML::Key << "theorem" << YAML::Value << r.theorem;
-  e << YAML::Key << "fingerprint" << YAML::Value << csc::runtime::fingerprint_hex(t.fingerprint);
+  e << YAML::Key << "trial" << YAML::Value << Text{t.id};
+  e << YAML::Key << "architecture" << YAML::Value << Text{r.architecture};
+  e << YAML::Key << "theorem" << YAML::Value << Text{r.theorem};
+  e << YAML::Key << "fingerprint" << YAML::Value << Text{csc::runtime::fingerprint_hex(t.fingerprint)};
   quantities("parameters", r.parameters);
   quantities("gains", r.gains);
-  e << YAML::Key << "choice_rule" << YAML::Value << r.choice_rule;
+  e << YAML::Key << "choice_rule" << YAML::Value << Text{r.choice_rule};
   e << YAML::Key << "solutions" << YAML::Value << YAML::BeginSeq;
   for (const auto& s : r.solutions) {
     e << YAML::Flow << YAML::BeginMap;
@@ -84,18 +92,18 @@ void print_yaml(const csc::runtime::Trial& t) {
     e << YAML::EndMap;
   }
   e << YAML::EndSeq;
-  e << YAML::Key << "discarded" << YAML::Value << r.discarded;
+  texts("discarded", r.discarded);
   roots("taylor_poles", r.taylor_poles);
-  e << YAML::Key << "taylor_verdict" << YAML::Value << r.taylor_verdict;
+  e << YAML::Key << "taylor_verdict" << YAML::Value << Text{r.taylor_verdict};
   quantities("analysed_delays", r.analysed_delays);
   roots("delayed_roots", r.delayed_roots);
-  e << YAML::Key << "delayed_verdict" << YAML::Value << r.delayed_verdict;
+  e << YAML::Key << "delayed_verdict" << YAML::Value << Text{r.delayed_verdict};
   e << YAML::Key << "spectral_abscissa" << YAML::Value << r.spectral_abscissa;
   e << YAML::Key << "delay_margin" << YAML::Value << YAML::BeginMap << YAML::Key << "unbounded" << YAML::Value
     << r.delay_margin_unbounded << YAML::Key << "factor" << YAML::Value << r.delay_margin_factor
     << YAML::Key << "complete" << YAML::Value << r.delay_margin_complete << YAML::EndMap;
   quantities("steady_state_per_newton", r.steady_state);
-  e << YAML::Key << "warnings" << YAML::Value << r.warnings;
+  texts("warnings", r.warnings);
   e << YAML::EndMap;
   std::cout << e.c_str() << "\n";
 }

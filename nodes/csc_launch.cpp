@@ -16,6 +16,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <mutex>
 #include <thread>
 
@@ -305,24 +306,14 @@ int main(int argc, char** argv) {
   if (plot) csc::cli::run_plot_script({CSC_PLOT_SCRIPT, "--", csc::runtime::path_argument(output)});
   if (worst == 0 && g_signal.load()) worst = csc::runtime::kExitInterrupted;
   if (!json_path.empty()) {
-    using csc::runtime::json_string;
-    std::string procs = "[";
-    for (const auto& c : children) {
-      std::string nodes;
-      for (const auto& n : c.nodes) nodes += (nodes.empty() ? "" : ",") + json_string(n);
-      procs += (procs.size() > 1 ? "," : "") + std::string("{\"name\":") + json_string(c.name) + ",\"nodes\":[" + nodes +
-               "],\"pid\":" + std::to_string(c.pid) + ",\"exit_code\":" + std::to_string(c.exit_code) +
-               ",\"log\":" + json_string(c.log) + "}";
-    }
-    std::string remote = "{";
-    for (const auto& [n, text] : elsewhere) remote += (remote.size() > 1 ? "," : "") + json_string(n) + ":" + json_string(text);
-    const std::map<std::string, std::string> extra{{"exit_code", std::to_string(worst)},
-                                                   {"processes", procs + "]"},
-                                                   {"remote_nodes", remote + "}"},
-                                                   {"interrupted", g_signal.load() ? "true" : "false"}};
-    std::ofstream out(json_path);
-    out << csc::runtime::trial_summary_json(*trial, output, 1.0, extra);
-    if (!out) std::fprintf(stderr, "warning: --json %s: writing failed\n", json_path.c_str());
+    auto j = csc::runtime::trial_summary_json(*trial, output, 1.0);
+    j["exit_code"] = worst;
+    auto& procs = j["processes"] = nlohmann::ordered_json::array();
+    for (const auto& c : children)
+      procs.push_back({{"name", c.name}, {"nodes", c.nodes}, {"pid", c.pid}, {"exit_code", c.exit_code}, {"log", c.log}});
+    j["remote_nodes"] = elsewhere;
+    j["interrupted"] = g_signal.load() != 0;
+    if (!csc::runtime::write_json_file(json_path, j)) std::fprintf(stderr, "warning: --json %s: writing failed\n", json_path.c_str());
   }
   return worst;
 }

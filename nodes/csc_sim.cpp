@@ -1,7 +1,7 @@
 // csc-sim: runs a trial offline — every node in one process on the in-process transport and
 // a virtual clock, with the same laws, devices and delay injection as csc-launch.
 #include <cstdio>
-#include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "cli_common.hpp"
 #include "runtime/offline_sim.hpp"
@@ -44,15 +44,11 @@ int main(int argc, char** argv) {
     if (plot) csc::cli::run_plot_script({CSC_PLOT_SCRIPT, "--", csc::runtime::path_argument(output)});
     const int code = res.faults.empty() ? 0 : csc::runtime::kExitSafeStop;
     if (!json_path.empty()) {
-      std::string faults = "[";
-      for (const auto& f : res.faults) faults += (faults.size() > 1 ? "," : "") + csc::runtime::json_string(f);
-      char timing[160];
-      std::snprintf(timing, sizeof timing, "{\"periods\":%llu,\"simulated_s\":%.9g,\"wall_s\":%.6g}",
-                    static_cast<unsigned long long>(res.ticks), res.simulated_s, res.wall_s);
-      std::ofstream out(json_path);
-      out << csc::runtime::trial_summary_json(*trial, output, 1.0,
-                                              {{"exit_code", std::to_string(code)}, {"faults", faults + "]"}, {"simulation", timing}});
-      if (!out) std::fprintf(stderr, "warning: --json %s: writing failed\n", json_path.c_str());
+      auto j = csc::runtime::trial_summary_json(*trial, output, 1.0);
+      j["exit_code"] = code;
+      j["faults"] = res.faults;
+      j["simulation"] = {{"periods", res.ticks}, {"simulated_s", res.simulated_s}, {"wall_s", res.wall_s}};
+      if (!csc::runtime::write_json_file(json_path, j)) std::fprintf(stderr, "warning: --json %s: writing failed\n", json_path.c_str());
     }
     return code;
   } catch (const std::exception& e) {

@@ -19,6 +19,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "cli_common.hpp"
+#include "config/yaml_emit.hpp"
 #include "runtime/itae.hpp"
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
@@ -155,24 +156,28 @@ int main(int argc, char** argv) {
       if (!csv) throw std::runtime_error("cannot write " + output + "/compare.csv");
     }
     {
+      using config::Text;
       YAML::Emitter e;
+      config::start_ascii_yaml(e);
       e.SetDoublePrecision(10);
       e << YAML::BeginMap;
-      e << YAML::Key << "criterion" << YAML::Value << "ITAE = integral of t (|x_m1 - x_s1| + |F_m - F_e|) dt (Eq 6.51/9.30)";
+      e << YAML::Key << "criterion" << YAML::Value << Text{"ITAE = integral of t (|x_m1 - x_s1| + |F_m - F_e|) dt (Eq 6.51/9.30)"};
       e << YAML::Key << "duration_s" << YAML::Value << duration;
       for (const auto& r : runs) {
         e << YAML::Key << r.label << YAML::Value << YAML::BeginMap;
-        e << YAML::Key << "file" << YAML::Value << r.file;
-        e << YAML::Key << "trial" << YAML::Value << r.trial->id;
-        e << YAML::Key << "architecture" << YAML::Value << r.trial->arch->name();
+        e << YAML::Key << "file" << YAML::Value << Text{r.file};
+        e << YAML::Key << "trial" << YAML::Value << Text{r.trial->id};
+        e << YAML::Key << "architecture" << YAML::Value << Text{r.trial->arch->name()};
         e << YAML::Key << "itae_position" << YAML::Value << r.itae.position;
         e << YAML::Key << "itae_force" << YAML::Value << r.itae.force;
         e << YAML::Key << "itae" << YAML::Value << r.itae.total();
-        e << YAML::Key << "faults" << YAML::Value << r.faults;
+        e << YAML::Key << "faults" << YAML::Value << YAML::BeginSeq;
+        for (const auto& f : r.faults) e << Text{f};
+        e << YAML::EndSeq;
         e << YAML::EndMap;
       }
       e << YAML::Key << "itae_ratio_baseline_over_csc" << YAML::Value
-        << (runs[0].itae.total() > 0 ? runs[1].itae.total() / runs[0].itae.total() : std::nan(""));
+        << config::Number{runs[0].itae.total() > 0 ? runs[1].itae.total() / runs[0].itae.total() : std::nan(""), "%.10g"};
       e << YAML::EndMap;
       std::ofstream y(output + "/compare.yaml");
       y << e.c_str() << "\n";

@@ -16,6 +16,7 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
@@ -23,9 +24,11 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <string>
 
 #include "cli_common.hpp"
+#include "config/yaml_emit.hpp"
 #include "device/udp_bridge.hpp"
 #include "device/udp_packet.hpp"
 #include "runtime/periodic_loop.hpp"
@@ -172,20 +175,24 @@ int main(int argc, char** argv) {
               static_cast<unsigned long long>(nonfinite), static_cast<unsigned long long>(sent),
               static_cast<unsigned long long>(expiries));
   if (!summary_path.empty()) {
-    if (std::FILE* f = std::fopen(summary_path.c_str(), "w")) {
-      std::fprintf(f,
-                   "periods: %llu\ncommands: %llu\nstale: %llu\nmalformed: %llu\nnonfinite: %llu\nstates_sent: %llu\n"
-                   "watchdog_expiries: %llu\nwatchdog_command_timeout_ms: %.3f\n",
-                   static_cast<unsigned long long>(periods), static_cast<unsigned long long>(commands),
-                   static_cast<unsigned long long>(stale), static_cast<unsigned long long>(malformed),
-                   static_cast<unsigned long long>(nonfinite), static_cast<unsigned long long>(sent),
-                   static_cast<unsigned long long>(expiries), command_timeout_s * 1e3);
-      if (expiries > 0)
-        std::fprintf(f, "last_expiry: {at_s: %.6f, silence_ms: %.3f}\n", static_cast<double>(expired_at_ns - t0) * 1e-9,
-                     static_cast<double>(expired_at_ns - last_cmd_before_expiry_ns) * ms);
-      std::fprintf(f, "final_position: %.9g\n", st.position[0]);
-      std::fclose(f);
-    }
+    using config::Number;
+    using U64 = unsigned long long;
+    YAML::Emitter e;
+    config::start_ascii_yaml(e);
+    e << YAML::BeginMap;
+    const std::pair<const char*, std::uint64_t> counts[] = {{"periods", periods},     {"commands", commands},
+                                                            {"stale", stale},         {"malformed", malformed},
+                                                            {"nonfinite", nonfinite}, {"states_sent", sent},
+                                                            {"watchdog_expiries", expiries}};
+    for (const auto& [k, v] : counts) e << YAML::Key << k << YAML::Value << static_cast<U64>(v);
+    e << YAML::Key << "watchdog_command_timeout_ms" << YAML::Value << Number{command_timeout_s * 1e3, "%.3f"};
+    if (expiries > 0)
+      e << YAML::Key << "last_expiry" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "at_s" << YAML::Value
+        << Number{static_cast<double>(expired_at_ns - t0) * 1e-9, "%.6f"} << YAML::Key << "silence_ms" << YAML::Value
+        << Number{static_cast<double>(expired_at_ns - last_cmd_before_expiry_ns) * ms, "%.3f"} << YAML::EndMap;
+    e << YAML::Key << "final_position" << YAML::Value << Number{st.position[0]};
+    e << YAML::EndMap;
+    std::ofstream(summary_path) << e.c_str() << "\n";
   }
   return 0;
 }

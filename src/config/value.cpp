@@ -1,6 +1,8 @@
 #include "config/value.hpp"
 #include "config/excerpt.hpp"
+#include "config/yaml_emit.hpp"
 
+#include <yaml-cpp/emitter.h>
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/exceptions.h>
 #include <yaml-cpp/mark.h>
@@ -327,41 +329,40 @@ std::string excerpt(const std::string& text, std::size_t max_chars) {
   return out;
 }
 
-std::string to_yaml(const Value& v, int indent) {
-  const std::string pad(static_cast<std::size_t>(indent), ' ');
-  std::string out;
-  auto scalar = [](const Value& s) {
-    if (s.is_null()) return std::string("null");
-    if (!s.quoted) return s.scalar;
-    std::string q = "\"";
-    for (char c : s.scalar) {
-      if (c == '"' || c == '\\') q += '\\';
-      q += c;
-    }
-    return q + "\"";
-  };
-  if (v.is_map()) {
-    for (const auto& e : v.entries) {
-      if (e.value.is_map() && !e.value.entries.empty()) out += pad + e.key + ":\n" + to_yaml(e.value, indent + 2);
-      else if (e.value.is_sequence() && !e.value.items.empty()) out += pad + e.key + ":\n" + to_yaml(e.value, indent + 2);
-      else if (e.value.is_map()) out += pad + e.key + ": {}\n";
-      else if (e.value.is_sequence()) out += pad + e.key + ": []\n";
-      else out += pad + e.key + ": " + scalar(e.value) + "\n";
-    }
-  } else if (v.is_sequence()) {
-    for (const auto& i : v.items) {
-      if (i.is_map() || i.is_sequence()) {
-        std::string inner = to_yaml(i, indent + 2);
-        // "- " replaces the first two spaces of the first line.
-        out += pad + "- " + inner.substr(static_cast<std::size_t>(indent) + 2);
-      } else {
-        out += pad + "- " + scalar(i) + "\n";
+namespace {
+
+void emit(YAML::Emitter& e, const Value& v) {
+  switch (v.kind) {
+    case Value::Kind::Null: e << YAML::Null; break;
+    case Value::Kind::Scalar:
+      // Quoted text stays quoted (a string, never a number); the emitter quotes a plain
+      // scalar only when it could not be read back plain.
+      if (v.quoted) e << Text{v.scalar};
+      else e << v.scalar;
+      break;
+    case Value::Kind::Map:
+      e << YAML::BeginMap;
+      for (const auto& en : v.entries) {
+        e << YAML::Key << en.key << YAML::Value;
+        emit(e, en.value);
       }
-    }
-  } else {
-    out += pad + scalar(v) + "\n";
+      e << YAML::EndMap;
+      break;
+    case Value::Kind::Sequence:
+      e << YAML::BeginSeq;
+      for (const auto& i : v.items) emit(e, i);
+      e << YAML::EndSeq;
+      break;
   }
-  return out;
+}
+
+}  // namespace
+
+std::string to_yaml(const Value& v) {
+  YAML::Emitter e;
+  start_ascii_yaml(e);
+  emit(e, v);
+  return std::string(e.c_str()) + "\n";
 }
 
 }  // namespace csc::config

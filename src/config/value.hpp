@@ -90,7 +90,9 @@ Value parse_text(const std::string& text, const std::string& source, const Parse
 /// are addressed by index. Throws ConfigError naming the assignment.
 void apply_override(Value& root, const std::string& assignment);
 
-/// Writes `v` back as YAML text (block style, keys in file order).
-std::string to_yaml(const Value& v, int indent = 0);
+/// Writes `v` back as YAML text (block style, keys in file order) with yaml-cpp's emitter, as
+/// every file the tools write (config/yaml_emit.hpp): parsing the text gives `v` again, whatever
+/// its strings hold.
+std::string to_yaml(const Value& v);
 
 }  // namespace csc::config

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <sys/random.h>
 #include <sys/stat.h>
+#include <yaml-cpp/yaml.h>
 
 #include <CLI/CLI.hpp>
 #include <atomic>
@@ -11,6 +12,7 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <algorithm>
 #include <map>
 #include <mutex>
@@ -18,6 +20,7 @@
 #include <thread>
 
 #include "config/value.hpp"
+#include "config/yaml_emit.hpp"
 #include "runtime/clock.hpp"
 #include "runtime/delay_redesign.hpp"
 #include "runtime/network_transport.hpp"
@@ -82,91 +85,135 @@ std::int64_t first_deadline_after(std::int64_t grid0_ns, std::int64_t period_ns,
 double us(std::int64_t ns) { return static_cast<double>(ns) * 1e-3; }
 double msec(std::int64_t ns) { return static_cast<double>(ns) * 1e-6; }
 
+using config::Number;
+using config::Text;
+using U64 = unsigned long long;
+
+// The node's summary (<node>.summary.yaml), in parts. Emitted by yaml-cpp (config/yaml_emit.hpp):
+// the message may hold text from a peer (an emergency stop's sender and reason).
+void emit_header(YAML::Emitter& e, const Trial& trial, const TrialNode& node, const NodeRuntime& rt, Fault fault,
+                 const RealtimeReport& rr, int exit_code, const std::string& message) {
+  e << YAML::Key << "node" << YAML::Value << Text{node.name} << YAML::Key << "role" << YAML::Value << Text{node.role};
+  e << YAML::Key << "trial" << YAML::Value << Text{trial.id};
+  e << YAML::Key << "fingerprint" << YAML::Value << Text{fingerprint_hex(trial.fingerprint)};
+  e << YAML::Key << "incarnation" << YAML::Value << static_cast<U64>(node.spec.incarnation);
+  e << YAML::Key << "exit_code" << YAML::Value << exit_code;
+  e << YAML::Key << "fault" << YAML::Value << Text{to_string(fault)} << YAML::Key << "message" << YAML::Value << Text{message};
+  e << YAML::Key << "delay_redesigns" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "count" << YAML::Value
+    << static_cast<U64>(rt.redesigns()) << YAML::Key << "delay_s" << YAML::Value
+    << Number{static_cast<double>(rt.redesign_delay_ns()) * 1e-9} << YAML::Key << "at_s" << YAML::Value
+    << Number{static_cast<double>(rt.redesign_at_ns()) * 1e-9} << YAML::EndMap
+    << YAML::Comment("safety.delay_guard.action redesign");
+  e << YAML::Key << "realtime" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "sched_fifo" << YAML::Value
+    << rr.fifo << YAML::Key << "memory_locked" << YAML::Value << rr.memory_locked << YAML::Key << "warnings"
+    << YAML::Value << rr.warnings.size() << YAML::EndMap;
+}
+
+// {p50, p99, max} of a histogram in `scale` units per ns, printed with `fmt`.
+template <typename Hist>
+void emit_quantiles(YAML::Emitter& e, const char* key, const Hist& h, double (*scale)(std::int64_t), const char* fmt) {
+  e << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "p50" << YAML::Value
+    << Number{scale(h.quantile_ns(0.5)), fmt} << YAML::Key << "p99" << YAML::Value << Number{scale(h.quantile_ns(0.99)), fmt}
+    << YAML::Key << "max" << YAML::Value << Number{scale(h.max_ns()), fmt} << YAML::EndMap;
+}
+
+void emit_loop(YAML::Emitter& e, const Trial& trial, const TrialNode& node, const LoopStats& ls, double period_s) {
+  const auto& pe = ls.period_error;
+  e << YAML::Key << "loop" << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "ticks" << YAML::Value << static_cast<U64>(ls.ticks);
+  e << YAML::Key << "rate_hz" << YAML::Value << Number{ls.rate_hz(), "%.4f"};
+  e << YAML::Key << "period_s" << YAML::Value << Number{period_s};
+  e << YAML::Key << "overruns" << YAML::Value << static_cast<U64>(ls.overruns);
+  e << YAML::Key << "overrun_fraction" << YAML::Value
+    << Number{ls.ticks ? static_cast<double>(ls.overruns) / static_cast<double>(ls.ticks) : 0.0, "%.6f"};
+  e << YAML::Key << "clock" << YAML::Value << Text{node.servo_clock ? "device" : "timer"}
+    << YAML::Comment("loop_clock: timer (clock_nanosleep) or device (the device's servo loop)");
+  e << YAML::Key << "missed_deadlines" << YAML::Value << static_cast<U64>(ls.missed_deadlines);
+  e << YAML::Key << "max_consecutive_overruns" << YAML::Value << static_cast<U64>(ls.max_consecutive_overruns);
+  e << YAML::Key << "overrun_policy" << YAML::Value << Text{to_string(trial.overrun)};
+  e << YAML::Key << "watchdog_consecutive_overruns" << YAML::Value << static_cast<U64>(trial.max_consecutive_overruns)
+    << YAML::Comment("runtime.max_consecutive_overruns (0: off)");
+  e << YAML::Key << "period_error_us" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "p50" << YAML::Value
+    << Number{us(pe.quantile_ns(0.5)), "%.1f"} << YAML::Key << "p99" << YAML::Value << Number{us(pe.quantile_ns(0.99)), "%.1f"}
+    << YAML::Key << "max" << YAML::Value << Number{us(pe.max_ns()), "%.1f"} << YAML::Key << "mean" << YAML::Value
+    << Number{pe.mean_ns() * 1e-3, "%.2f"} << YAML::EndMap;
+  emit_quantiles(e, "compute_us", ls.compute, us, "%.1f");
+  e << YAML::Key << "stalls_over_1ms" << YAML::Value << static_cast<U64>(pe.count_above(1'000'000));
+  e << YAML::Key << "stalls_over_5ms" << YAML::Value << static_cast<U64>(pe.count_above(5'000'000));
+  e << YAML::EndMap;
+}
+
+void emit_input(YAML::Emitter& e, const NodeRuntime& rt, const InputPortSpec& in, int i) {
+  const auto c = rt.input_counters(i);
+  e << YAML::Key << in.name << YAML::Value << YAML::BeginMap;
+  e << YAML::Key << "peer" << YAML::Value << Text{in.peer} << YAML::Key << "injected" << YAML::Value << Text{in.delay.describe()};
+  const std::pair<const char*, std::uint64_t> counts[] = {
+      {"received", c.received},          {"rejected_nonfinite", c.rejected_nonfinite},
+      {"rejected_fingerprint", c.rejected_fingerprint}, {"rejected_shape", c.rejected_shape},
+      {"backend_dropped", c.backend_dropped}, {"lost_injected", c.delay.lost},
+      {"overtaken", c.delay.overtaken},  {"duplicates", c.delay.duplicates},
+      {"overflow", c.delay.overflow},    {"restarts", c.delay.restarts},
+      {"peer_losses", c.peer_losses}};
+  for (const auto& [k, v] : counts) e << YAML::Key << k << YAML::Value << static_cast<U64>(v);
+  emit_quantiles(e, "latency_ms", rt.latency(i), msec, "%.4f");
+  emit_quantiles(e, "age_at_visibility_ms", rt.visible_age(i), msec, "%.4f");
+  const auto& rtt = rt.rtt(i);
+  e << YAML::Key << "rtt_ms" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "p50" << YAML::Value
+    << Number{msec(rtt.quantile_ns(0.5)), "%.4f"} << YAML::Key << "p99" << YAML::Value
+    << Number{msec(rtt.quantile_ns(0.99)), "%.4f"} << YAML::Key << "count" << YAML::Value << static_cast<U64>(rtt.count())
+    << YAML::EndMap;
+  const ClockOffset co = rt.clock_offset(i);
+  e << YAML::Key << "clock_offset_ms" << YAML::Value;
+  if (co.valid)
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "estimate" << YAML::Value << Number{msec(co.offset_ns), "%.4f"}
+      << YAML::Key << "uncertainty" << YAML::Value << Number{msec(co.uncertainty_ns), "%.4f"} << YAML::Key
+      << "shared_clock" << YAML::Value << co.shared_clock() << YAML::EndMap;
+  else
+    e << YAML::Null << YAML::Comment("no round trip measured");
+  e << YAML::EndMap;
+}
+
+void emit_counters(YAML::Emitter& e, const TrialNode& node, const NodeRuntime& rt, const Recorder* rec) {
+  e << YAML::Key << "engagement" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "joined_running_trial"
+    << YAML::Value << rt.joined() << YAML::Key << "peer_losses" << YAML::Value << static_cast<U64>(rt.peer_losses())
+    << YAML::Key << "reengagements" << YAML::Value << static_cast<U64>(rt.reengagements()) << YAML::Key << "own_stalls"
+    << YAML::Value << static_cast<U64>(rt.own_stalls()) << YAML::EndMap;
+  if (const auto lc = node.law->counters(); !lc.empty()) {
+    // What the law counted, e.g. the operator's deadman engagements and clutch presses.
+    e << YAML::Key << "law_counters" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    for (const auto& k : lc) e << YAML::Key << k.name << YAML::Value << static_cast<U64>(k.value);
+    e << YAML::EndMap;
+  }
+  e << YAML::Key << "device_zeroed" << YAML::Value << rt.device_zeroed();
+  e << YAML::Key << "publish_dropped" << YAML::Value << static_cast<U64>(rt.publish_dropped());
+  e << YAML::Key << "publish_write_errors" << YAML::Value << static_cast<U64>(rt.publish_write_errors());
+  e << YAML::Key << "nonfinite_commands" << YAML::Value << static_cast<U64>(rt.nonfinite_commands());
+  const SendFaultCounters& sf = rt.send_fault_counters();
+  e << YAML::Key << "injected_send_faults" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "streams"
+    << YAML::Value << node.spec.outputs.size() << YAML::Key << "nonfinite" << YAML::Value << static_cast<U64>(sf.nonfinite)
+    << YAML::Key << "reordered" << YAML::Value << static_cast<U64>(sf.reordered) << YAML::Key << "duplicated"
+    << YAML::Value << static_cast<U64>(sf.duplicated) << YAML::EndMap;
+  if (rec)
+    e << YAML::Key << "recording" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "path" << YAML::Value
+      << Text{rec->path()} << YAML::Key << "rows" << YAML::Value << static_cast<U64>(rec->rows_written()) << YAML::Key
+      << "dropped" << YAML::Value << static_cast<U64>(rec->rows_dropped()) << YAML::EndMap;
+}
+
 void write_summary(const std::string& path, const Trial& trial, const TrialNode& node, const NodeRuntime& rt,
                    Fault fault, const LoopStats& ls, const RealtimeReport& rr, const Recorder* rec, int exit_code,
                    const std::string& message, double period_s) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) return;
-  const auto& pe = ls.period_error;
-  const auto& cp = ls.compute;
-  std::fprintf(f, "node: %s\nrole: %s\ntrial: %s\nfingerprint: \"%s\"\nincarnation: %llu\nexit_code: %d\n",
-               node.name.c_str(), node.role.c_str(), trial.id.c_str(), fingerprint_hex(trial.fingerprint).c_str(),
-               static_cast<unsigned long long>(node.spec.incarnation), exit_code);
-  std::fprintf(f, "fault: \"%s\"\nmessage: \"%s\"\n", to_string(fault), message.c_str());
-  std::fprintf(f, "delay_redesigns: {count: %llu, delay_s: %.9g, at_s: %.9g}  # safety.delay_guard.action redesign\n",
-               static_cast<unsigned long long>(rt.redesigns()), static_cast<double>(rt.redesign_delay_ns()) * 1e-9,
-               static_cast<double>(rt.redesign_at_ns()) * 1e-9);
-  std::fprintf(f, "realtime: {sched_fifo: %s, memory_locked: %s, warnings: %zu}\n", rr.fifo ? "true" : "false",
-               rr.memory_locked ? "true" : "false", rr.warnings.size());
-  std::fprintf(f,
-               "loop:\n  ticks: %llu\n  rate_hz: %.4f\n  period_s: %.9g\n  overruns: %llu\n  overrun_fraction: %.6f\n"
-               "  clock: %s  # loop_clock: timer (clock_nanosleep) or device (the device's servo loop)\n"
-               "  missed_deadlines: %llu\n  max_consecutive_overruns: %llu\n  overrun_policy: %s\n"
-               "  watchdog_consecutive_overruns: %llu  # runtime.max_consecutive_overruns (0: off)\n"
-               "  period_error_us: {p50: %.1f, p99: %.1f, max: %.1f, mean: %.2f}\n"
-               "  compute_us: {p50: %.1f, p99: %.1f, max: %.1f}\n"
-               "  stalls_over_1ms: %llu\n  stalls_over_5ms: %llu\n",
-               static_cast<unsigned long long>(ls.ticks), ls.rate_hz(), period_s,
-               static_cast<unsigned long long>(ls.overruns),
-               ls.ticks ? static_cast<double>(ls.overruns) / static_cast<double>(ls.ticks) : 0.0,
-               node.servo_clock ? "device" : "timer", static_cast<unsigned long long>(ls.missed_deadlines),
-               static_cast<unsigned long long>(ls.max_consecutive_overruns), to_string(trial.overrun),
-               static_cast<unsigned long long>(trial.max_consecutive_overruns), us(pe.quantile_ns(0.5)),
-               us(pe.quantile_ns(0.99)), us(pe.max_ns()), pe.mean_ns() * 1e-3, us(cp.quantile_ns(0.5)),
-               us(cp.quantile_ns(0.99)), us(cp.max_ns()), static_cast<unsigned long long>(pe.count_above(1'000'000)),
-               static_cast<unsigned long long>(pe.count_above(5'000'000)));
-  std::fprintf(f, "inputs:\n");
-  for (std::size_t i = 0; i < node.spec.inputs.size(); ++i) {
-    const auto c = rt.input_counters(static_cast<int>(i));
-    const auto& lat = rt.latency(static_cast<int>(i));
-    const auto& age = rt.visible_age(static_cast<int>(i));
-    const auto& rtt = rt.rtt(static_cast<int>(i));
-    std::fprintf(f,
-                 "  %s:\n    peer: %s\n    injected: \"%s\"\n    received: %llu\n    rejected_nonfinite: %llu\n"
-                 "    rejected_fingerprint: %llu\n    rejected_shape: %llu\n    backend_dropped: %llu\n"
-                 "    lost_injected: %llu\n    overtaken: %llu\n    duplicates: %llu\n    overflow: %llu\n    restarts: %llu\n    peer_losses: %llu\n"
-                 "    latency_ms: {p50: %.4f, p99: %.4f, max: %.4f}\n    age_at_visibility_ms: {p50: %.4f, p99: %.4f, max: %.4f}\n"
-                 "    rtt_ms: {p50: %.4f, p99: %.4f, count: %llu}\n",
-                 node.spec.inputs[i].name.c_str(), node.spec.inputs[i].peer.c_str(),
-                 node.spec.inputs[i].delay.describe().c_str(), static_cast<unsigned long long>(c.received),
-                 static_cast<unsigned long long>(c.rejected_nonfinite), static_cast<unsigned long long>(c.rejected_fingerprint),
-                 static_cast<unsigned long long>(c.rejected_shape), static_cast<unsigned long long>(c.backend_dropped),
-                 static_cast<unsigned long long>(c.delay.lost), static_cast<unsigned long long>(c.delay.overtaken),
-                 static_cast<unsigned long long>(c.delay.duplicates), static_cast<unsigned long long>(c.delay.overflow), static_cast<unsigned long long>(c.delay.restarts),
-                 static_cast<unsigned long long>(c.peer_losses),
-                 msec(lat.quantile_ns(0.5)), msec(lat.quantile_ns(0.99)), msec(lat.max_ns()), msec(age.quantile_ns(0.5)),
-                 msec(age.quantile_ns(0.99)), msec(age.max_ns()), msec(rtt.quantile_ns(0.5)), msec(rtt.quantile_ns(0.99)),
-                 static_cast<unsigned long long>(rtt.count()));
-    const ClockOffset co = rt.clock_offset(static_cast<int>(i));
-    if (co.valid)
-      std::fprintf(f, "    clock_offset_ms: {estimate: %.4f, uncertainty: %.4f, shared_clock: %s}\n", msec(co.offset_ns),
-                   msec(co.uncertainty_ns), co.shared_clock() ? "true" : "false");
-    else
-      std::fprintf(f, "    clock_offset_ms: null  # no round trip measured\n");
-  }
-  std::fprintf(f, "engagement: {joined_running_trial: %s, peer_losses: %llu, reengagements: %llu, own_stalls: %llu}\n",
-               rt.joined() ? "true" : "false", static_cast<unsigned long long>(rt.peer_losses()),
-               static_cast<unsigned long long>(rt.reengagements()), static_cast<unsigned long long>(rt.own_stalls()));
-  if (const auto lc = node.law->counters(); !lc.empty()) {
-    // What the law counted, e.g. the operator's deadman engagements and clutch presses.
-    std::fprintf(f, "law_counters: {");
-    for (std::size_t k = 0; k < lc.size(); ++k)
-      std::fprintf(f, "%s%s: %llu", k ? ", " : "", lc[k].name.c_str(), static_cast<unsigned long long>(lc[k].value));
-    std::fprintf(f, "}\n");
-  }
-  std::fprintf(f, "device_zeroed: %s\n", rt.device_zeroed() ? "true" : "false");
-  std::fprintf(f, "publish_dropped: %llu\npublish_write_errors: %llu\nnonfinite_commands: %llu\n",
-               static_cast<unsigned long long>(rt.publish_dropped()),
-               static_cast<unsigned long long>(rt.publish_write_errors()),
-               static_cast<unsigned long long>(rt.nonfinite_commands()));
-  const SendFaultCounters& sf = rt.send_fault_counters();
-  std::fprintf(f, "injected_send_faults: {streams: %zu, nonfinite: %llu, reordered: %llu, duplicated: %llu}\n",
-               node.spec.outputs.size(), static_cast<unsigned long long>(sf.nonfinite), static_cast<unsigned long long>(sf.reordered),
-               static_cast<unsigned long long>(sf.duplicated));
-  if (rec)
-    std::fprintf(f, "recording: {path: \"%s\", rows: %llu, dropped: %llu}\n", rec->path().c_str(),
-                 static_cast<unsigned long long>(rec->rows_written()), static_cast<unsigned long long>(rec->rows_dropped()));
-  std::fclose(f);
+  YAML::Emitter e;
+  config::start_ascii_yaml(e);
+  e << YAML::BeginMap;
+  emit_header(e, trial, node, rt, fault, rr, exit_code, message);
+  emit_loop(e, trial, node, ls, period_s);
+  e << YAML::Key << "inputs" << YAML::Value << YAML::BeginMap;
+  for (std::size_t i = 0; i < node.spec.inputs.size(); ++i) emit_input(e, rt, node.spec.inputs[i], static_cast<int>(i));
+  e << YAML::EndMap;
+  emit_counters(e, node, rt, rec);
+  e << YAML::EndMap;
+  std::ofstream f(path);
+  f << e.c_str() << "\n";
 }
 
 // "(peer losses N, re-engagements M)", appended to the messages about peer loss.

@@ -2,9 +2,12 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 
 #include "config/section.hpp"
 #include "runtime/recording.hpp"
@@ -113,132 +116,95 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
 
 namespace csc::runtime {
 
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (ch == '"') o += "\\\"";
-    else if (ch == '\\') o += "\\\\";
-    else if (ch == '\n') o += "\\n";
-    else if (ch == '\t') o += "\\t";
-    else if (c < 0x20) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\u%04x", c);
-      o += b;
-    } else {
-      o += ch;
-    }
-  }
-  return o + "\"";
-}
-
 namespace {
 
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[48];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+using Json = nlohmann::ordered_json;
 
-// -?(0|[1-9][0-9]*): written as is (JSON has no leading '+' or zeros).
-bool is_json_integer(const std::string& s) {
-  std::size_t i = s.size() > 0 && s[0] == '-' ? 1 : 0;
-  if (i >= s.size()) return false;
-  if (s[i] == '0') return i + 1 == s.size();
-  for (; i < s.size(); ++i)
-    if (s[i] < '0' || s[i] > '9') return false;
-  return true;
-}
-
-// A YAML scalar as the JSON value a script expects: numbers and booleans unquoted.
-std::string json_scalar(const YAML::Node& n) {
+// A YAML scalar as the JSON value a script expects: quoted text stays a string; unquoted
+// numbers and booleans become numbers and booleans (uint64 counters exact); NaN, infinities
+// and null become null.
+Json json_scalar(const YAML::Node& n) {
   const std::string& s = n.Scalar();
-  if (n.Tag() == "!") return json_string(s);  // quoted in the file: a string
-  if (s == "true" || s == "false") return s;
-  if (s == "~" || s == "null" || s.empty()) return "null";
-  if (s == ".nan" || s == ".NaN" || s == ".inf" || s == "-.inf" || s == ".Inf" || s == "-.Inf") return "null";
+  if (n.Tag() == "!") return s;  // quoted in the file: a string
+  if (s == "true" || s == "false") return s == "true";
+  if (s == "~" || s == "null" || s.empty()) return nullptr;
+  if (s == ".nan" || s == ".NaN" || s == ".inf" || s == "-.inf" || s == ".Inf" || s == "-.Inf") return nullptr;
+  std::uint64_t u = 0;
+  std::int64_t i = 0;
+  const char* end = s.data() + s.size();
+  if (auto r = std::from_chars(s.data(), end, u); r.ec == std::errc() && r.ptr == end) return u;
+  if (auto r = std::from_chars(s.data(), end, i); r.ec == std::errc() && r.ptr == end) return i;
   double v = 0;
-  if (config::parse_finite_number(s, v)) return is_json_integer(s) ? s : json_number(v);  // uint64 counters exact
-  return json_string(s);
+  if (config::parse_finite_number(s, v)) return v;
+  return s;
 }
 
-std::string to_json(const YAML::Node& n) {
+Json to_json(const YAML::Node& n) {
   switch (n.Type()) {
     case YAML::NodeType::Scalar: return json_scalar(n);
     case YAML::NodeType::Sequence: {
-      std::string o = "[";
-      bool first = true;
-      for (const auto& i : n) {
-        o += (first ? "" : ",") + to_json(i);
-        first = false;
-      }
-      return o + "]";
+      Json a = Json::array();
+      for (const auto& i : n) a.push_back(to_json(i));
+      return a;
     }
     case YAML::NodeType::Map: {
-      std::string o = "{";
-      bool first = true;
-      for (const auto& kv : n) {
-        o += (first ? "" : ",") + json_string(kv.first.as<std::string>()) + ":" + to_json(kv.second);
-        first = false;
-      }
-      return o + "}";
+      Json o = Json::object();
+      for (const auto& kv : n) o[kv.first.as<std::string>()] = to_json(kv.second);
+      return o;
     }
-    default: return "null";
+    default: return nullptr;
+  }
+}
+
+// Means over the last window_s of the node's headline signals, or null without a recording.
+Json final_values(const std::string& csv, double window_s) {
+  if (!std::filesystem::exists(csv)) return nullptr;
+  try {
+    const Recording r = read_recording(csv);
+    Json f = Json::object();
+    auto add = [&](const std::string& name) {
+      const double v = r.final_mean(name, window_s);
+      f[name] = std::isfinite(v) ? Json(v) : Json(nullptr);
+    };
+    for (const char* h : headline) {
+      if (r.column(h) >= 0) add(h);
+      for (int j = 1; r.column(std::string(h) + "_j" + std::to_string(j)) >= 0; ++j) add(std::string(h) + "_j" + std::to_string(j));
+    }
+    return f;
+  } catch (const std::exception& e) {
+    return Json{{"unreadable", e.what()}};
   }
 }
 
 }  // namespace
 
-std::string trial_summary_json(const Trial& trial, const std::string& dir, double window_s,
-                               const std::map<std::string, std::string>& extra) {
-  std::string o = "{";
-  o += "\"trial\":" + json_string(trial.id);
-  o += ",\"architecture\":" + json_string(trial.arch->name());
-  o += ",\"fingerprint\":" + json_string(fingerprint_hex(trial.fingerprint));
-  o += ",\"output_dir\":" + json_string(dir);
-  o += ",\"window_s\":" + json_number(window_s);
-  for (const auto& [k, v] : extra) o += "," + json_string(k) + ":" + v;
-  o += ",\"nodes\":{";
-  bool first_node = true;
+nlohmann::ordered_json trial_summary_json(const Trial& trial, const std::string& dir, double window_s) {
+  Json o = {{"trial", trial.id},
+            {"architecture", trial.arch->name()},
+            {"fingerprint", fingerprint_hex(trial.fingerprint)},
+            {"output_dir", dir},
+            {"window_s", window_s}};
+  Json& nodes = o["nodes"] = Json::object();
   for (const auto& n : trial.nodes) {
-    o += (first_node ? "" : ",") + json_string(n.name) + ":{";
-    first_node = false;
     const std::string summary = dir + "/" + n.name + ".summary.yaml";
-    std::string s = "null";
+    Json s = nullptr;
     if (std::filesystem::exists(summary)) {
       try {
         s = to_json(YAML::LoadFile(summary));
       } catch (const std::exception& e) {
-        s = "{\"unreadable\":" + json_string(e.what()) + "}";
+        s = Json{{"unreadable", e.what()}};
       }
     }
-    o += "\"summary\":" + s + ",\"final\":";
-    const std::string csv = dir + "/" + n.name + ".csv";
-    if (!std::filesystem::exists(csv)) {
-      o += "null}";
-      continue;
-    }
-    std::string f = "{";
-    try {
-      const Recording r = read_recording(csv);
-      bool first = true;
-      auto add = [&](const std::string& name) {
-        f += (first ? "" : ",") + json_string(name) + ":" + json_number(r.final_mean(name, window_s));
-        first = false;
-      };
-      for (const char* h : headline) {
-        if (r.column(h) >= 0) add(h);
-        for (int j = 1; r.column(std::string(h) + "_j" + std::to_string(j)) >= 0; ++j)
-          add(std::string(h) + "_j" + std::to_string(j));
-      }
-      f += "}";
-    } catch (const std::exception& e) {
-      f = "{\"unreadable\":" + json_string(e.what()) + "}";
-    }
-    o += f + "}";
+    nodes[n.name] = {{"summary", std::move(s)}, {"final", final_values(dir + "/" + n.name + ".csv", window_s)}};
   }
-  return o + "}}\n";
+  return o;
+}
+
+bool write_json_file(const std::string& path, const nlohmann::ordered_json& j) {
+  // ASCII only (every other character as \u escapes); bytes that are not UTF-8 as U+FFFD.
+  std::ofstream out(path);
+  out << j.dump(-1, ' ', true, nlohmann::ordered_json::error_handler_t::replace) << "\n";
+  return static_cast<bool>(out);
 }
 
 }  // namespace csc::runtime

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 
 #include "runtime/trial.hpp"
@@ -16,13 +17,13 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
                                  const std::map<std::string, std::string>& elsewhere = {});
 
 /// The same for scripts, as one JSON object: {"trial", "architecture", "fingerprint",
-/// "output_dir", "nodes": {name: {"summary": <its *.summary.yaml as JSON, null if missing>,
-/// "final": {signal: mean over the last window_s, …}}}}. Numbers stay numbers, `.nan`/`.inf`
-/// become null; `extra` members (already JSON) are added at the top level.
-std::string trial_summary_json(const Trial& trial, const std::string& dir, double window_s = 1.0,
-                               const std::map<std::string, std::string>& extra = {});
+/// "output_dir", "window_s", "nodes": {name: {"summary": <its *.summary.yaml as JSON, null if
+/// missing>, "final": {signal: mean over the last window_s, …}}}}. Numbers stay numbers,
+/// `.nan`/`.inf` become null; a tool adds its own members (exit code, processes, …).
+nlohmann::ordered_json trial_summary_json(const Trial& trial, const std::string& dir, double window_s = 1.0);
 
-/// JSON string literal of `s` (quotes, backslashes and control characters escaped).
-std::string json_string(const std::string& s);
+/// Writes `j` to `path` as one line of JSON: ASCII only (other characters as \u escapes), bytes
+/// that are not UTF-8 as U+FFFD. False when the file could not be written.
+bool write_json_file(const std::string& path, const nlohmann::ordered_json& j);
 
 }  // namespace csc::runtime

@@ -57,3 +57,12 @@ csc_test_pch(test_hostile_paths)
 add_dependencies(test_hostile_paths csc-launch csc-master csc-slave csc-operator csc-sim csc-compare csc-tune)
 gtest_discover_tests(test_hostile_paths DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
+
+# Hostile text (paths, trial strings, a peer's statuses and commands) through every file the
+# tools write and the launcher's terminal output.
+add_executable(test_hostile_text test_hostile_text.cpp)
+target_link_libraries(test_hostile_text PRIVATE csc_test_deps csc_node)
+csc_test_pch(test_hostile_text)
+add_dependencies(test_hostile_text csc-launch csc-master csc-slave csc-operator csc-sim csc-compare csc-tune csc-design)
+gtest_discover_tests(test_hostile_text DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)

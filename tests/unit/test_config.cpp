@@ -87,6 +87,59 @@ TEST(Config, InvalidYamlHasALine) {
   EXPECT_NE(e.problem().find("invalid YAML"), std::string::npos);
 }
 
+TEST(Config, ToYamlWritesEveryValueSoThatParsingGivesItBack) {
+  const std::vector<std::string> hostile = {"q\"uote", "back\\slash", "new\nline", "a: b", "# not a comment", "- item",
+                                            "{x: 1}", "[1]", "esc\x1b[2Jbel\x07", std::string("nul\0byte", 8), "tab\tcr\r",
+                                            "del\x7f", "\xC2\x9B csi", "\xE2\x80\xAE rlo", "\xC3\xA9t\xC3\xA9 \xE6\x97\xA5",
+                                            "true", "12", "null", "~", "", " lead", "trail ", "'", "*alias", "&anchor",
+                                            "!tag", "%directive", "@at", "`tick", std::string(10000, 'k') + "\n\"#"};
+  Value root;
+  root.kind = Value::Kind::Map;
+  auto add = [&](const std::string& key, Value v) {
+    Value::Entry e;
+    e.key = key;
+    e.value = std::move(v);
+    root.entries.push_back(std::move(e));
+  };
+  for (std::size_t i = 0; i < hostile.size(); ++i) {
+    Value s;
+    s.kind = Value::Kind::Scalar;
+    s.quoted = true;
+    s.scalar = hostile[i];
+    add("k" + std::to_string(i), s);
+    add(hostile[i].substr(0, 200) + " as key " + std::to_string(i), s);
+  }
+  Value plain = parse_text("n: 12\nb: true\nl: [1, {x: 2}, []]\nm: {}\nz: ~\n", "plain.yaml");
+  for (auto& e : plain.entries) add(e.key, e.value);
+  const std::string text = to_yaml(root);
+  for (char c : text) ASSERT_TRUE(c == '\n' || (c >= 0x20 && c < 0x7f)) << "the file is printable ASCII";
+  const Value back = parse_text(text, "back.yaml");
+  ASSERT_EQ(back.entries.size(), root.entries.size()) << text.substr(0, 2000);
+  for (std::size_t i = 0; i < root.entries.size(); ++i) {
+    const auto& w = root.entries[i];
+    const auto& r = back.entries[i];
+    EXPECT_EQ(r.key, w.key);
+    EXPECT_EQ(r.value.kind, w.value.kind) << w.key;
+    EXPECT_EQ(r.value.scalar, w.value.scalar) << w.key;
+    EXPECT_EQ(r.value.quoted, w.value.quoted) << w.key;
+  }
+  EXPECT_EQ(back.find("l")->value.items.size(), 3u);
+  EXPECT_TRUE(back.find("m")->value.is_map());
+  EXPECT_TRUE(back.find("z")->value.is_null());
+  // Bytes that are not UTF-8 read back as one U+FFFD each (yaml-cpp alone would decode the
+  // overlong "\xC0\xAF" as '/').
+  Value bad;
+  bad.kind = Value::Kind::Map;
+  Value::Entry e;
+  e.key = "k";
+  e.value.kind = Value::Kind::Scalar;
+  e.value.quoted = true;
+  e.value.scalar = "a\xFF" "b\xC0\xAF" "c\x80";
+  bad.entries.push_back(e);
+  EXPECT_EQ(parse_text(to_yaml(bad), "bad.yaml").find("k")->value.scalar,
+            "a\xEF\xBF\xBD" "b\xEF\xBF\xBD\xEF\xBF\xBD" "c\xEF\xBF\xBD");
+}
+
 TEST(Config, OverrideReplacesAndCreates) {
   Value v = parse_text("design:\n  p: 1\nlist: [1, 2]\n", "o.yaml");
   apply_override(v, "design.p=4.5");
