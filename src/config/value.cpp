@@ -8,10 +8,13 @@
 #include <yaml-cpp/mark.h>
 #include <yaml-cpp/parser.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
+#include <vector>
 
 namespace csc::config {
 
@@ -63,13 +66,82 @@ std::size_t count_nodes(const Value& v) {
   return n;
 }
 
+// A flow collection ('[' or '{') and where it began (1-based).
+struct OpenFlow {
+  bool seq;
+  int line, column;
+};
+
+// The innermost flow collection still open at byte `upto` of `text`, from the text alone:
+// quoted scalars and comments are skipped; a bracket opens a collection where a value starts
+// (or anywhere inside another one). Block scalars (| and >) are not recognised.
+std::optional<OpenFlow> open_flow_at(const std::string& text, std::size_t upto) {
+  std::vector<OpenFlow> open;
+  int line = 1, column = 1;
+  char prev = '\n';  // the last character on this line that is not a space ('\n' at its start)
+  upto = std::min(upto, text.size());
+  for (std::size_t i = 0; i < upto; ++i, ++column) {
+    const char c = text[i];
+    const bool value_start = open.empty() ? (prev == ':' || prev == '-' || prev == '\n')
+                                          : (prev == '[' || prev == '{' || prev == ',' || prev == ':' || prev == '\n');
+    if (c == '\n') {
+      ++line, column = 0, prev = '\n';
+    } else if (c == ' ' || c == '\t') {
+      continue;
+    } else if (c == '#' && (i == 0 || text[i - 1] == ' ' || text[i - 1] == '\t' || text[i - 1] == '\n')) {
+      while (i + 1 < upto && text[i + 1] != '\n') ++i, ++column;
+    } else if ((c == '"' || c == '\'') && value_start) {
+      while (++i < upto) {  // to the closing quote
+        ++column;
+        const char d = text[i];
+        if (c == '"' && d == '\\' && i + 1 < upto) {
+          ++i, ++column;  // the escaped character is not the closing quote
+          if (text[i] == '\n') ++line, column = 0;
+        } else if (d == '\n') {
+          ++line, column = 0;
+        } else if (d == c && c == '\'' && i + 1 < upto && text[i + 1] == '\'') {
+          ++i, ++column;  // '' stands for one quote
+        } else if (d == c) {
+          break;
+        }
+      }
+      prev = c;
+    } else {
+      if ((c == '[' || c == '{') && (!open.empty() || value_start)) open.push_back({c == '[', line, column});
+      else if ((c == ']' || c == '}') && !open.empty()) open.pop_back();
+      prev = c;
+    }
+  }
+  if (open.empty()) return std::nullopt;
+  return open.back();
+}
+
 // Builds a Value tree from yaml-cpp events.
 class TreeBuilder : public YAML::EventHandler {
  public:
-  TreeBuilder(std::string source, const ParseLimits& limits) : source_(std::move(source)), limits_(limits) {}
+  TreeBuilder(std::string source, const std::string& text, const ParseLimits& limits)
+      : source_(std::move(source)), text_(text), limits_(limits) {}
 
   Value take() { return std::move(root_); }
   int documents() const { return documents_; }
+
+  /// yaml-cpp's message `what` about byte `pos` with where the innermost flow collection still
+  /// open there began (yaml-cpp names only where it noticed the problem, often lines later), as
+  /// PyYAML does: from the collections the parser has opened, else from the text (yaml-cpp's
+  /// scanner may fail before its parser has seen the collection).
+  std::string in_context(const std::string& what, std::size_t pos) const {
+    std::optional<OpenFlow> f;
+    for (auto s = stack_.rbegin(); s != stack_.rend() && !f; ++s)
+      if (s->flow) f = OpenFlow{s->value.kind == Value::Kind::Sequence, s->value.mark.line, s->value.mark.column};
+    if (!f) f = open_flow_at(text_, pos);
+    if (!f) return what;
+    // yaml-cpp's "end of sequence flow not found", "end of map flow not found", "illegal flow
+    // end", and a block entry ("- ") inside the open collection.
+    const bool unclosed = what.find("flow") != std::string::npos || what.find("block entry") != std::string::npos;
+    return std::string("while parsing a flow ") + (f->seq ? "sequence" : "mapping") + " started at line " +
+           std::to_string(f->line) + ", column " + std::to_string(f->column) + ": " + what +
+           (!unclosed ? "" : f->seq ? " (is its ']' missing?)" : " (is its '}' missing?)");
+  }
 
   void OnDocumentStart(const YAML::Mark& m) override {
     // Named at the second document's start (its `---`), so the error points at the stray part.
@@ -100,14 +172,16 @@ class TreeBuilder : public YAML::EventHandler {
     if (tag == "!" || tag == "tag:yaml.org,2002:str") v.quoted = true;
     else if (tag != "?" && !tag.empty())
       throw ConfigError(v.mark, key_here(), "YAML tag '" + tag + "' is not supported");
+    if (v.quoted) check_closed(m);
     add(std::move(v), anchor);
   }
-  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t anchor, YAML::EmitterStyle::value) override {
-    open(Value::Kind::Sequence, m, anchor);
+  void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t anchor,
+                       YAML::EmitterStyle::value style) override {
+    open(Value::Kind::Sequence, m, anchor, style == YAML::EmitterStyle::Flow);
   }
   void OnSequenceEnd() override { close(); }
-  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t anchor, YAML::EmitterStyle::value) override {
-    open(Value::Kind::Map, m, anchor);
+  void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t anchor, YAML::EmitterStyle::value style) override {
+    open(Value::Kind::Map, m, anchor, style == YAML::EmitterStyle::Flow);
   }
   void OnMapEnd() override {
     if (stack_.back().have_key) throw ConfigError(stack_.back().key_mark, key_here(), "key without a value");
@@ -118,12 +192,42 @@ class TreeBuilder : public YAML::EventHandler {
   struct Frame {
     Value value;
     YAML::anchor_t anchor = 0;
+    bool flow = false;      // written [..] or {..}
     bool have_key = false;  // map: a key was read, its value is next
     std::string key;
     Mark key_mark;
   };
 
   Mark mk(const YAML::Mark& m) const { return Mark{source_, m.line + 1, m.column + 1}; }
+  static std::string where(const Mark& m) { return "line " + std::to_string(m.line) + ", column " + std::to_string(m.column); }
+
+  /// yaml-cpp ends a quoted scalar whose closing quote is missing at the end of the file,
+  /// silently: refused here, naming where it began.
+  void check_closed(const YAML::Mark& m) const {
+    const auto at = static_cast<std::size_t>(m.pos);
+    if (at >= text_.size() || (text_[at] != '"' && text_[at] != '\'')) return;  // a !!str tag, not a quote
+    const char q = text_[at];
+    for (std::size_t i = at + 1; i < text_.size(); ++i) {
+      const char c = text_[i];
+      if (q == '"' && c == '\\') {
+        ++i;  // an escape: the next character is not the closing quote
+      } else if (c == q) {
+        if (q == '\'' && i + 1 < text_.size() && text_[i + 1] == '\'') ++i;  // '' stands for one quote
+        else return;
+      }
+    }
+    throw ConfigError(end_of_text(), "", std::string("invalid YAML: while scanning a quoted scalar started at ") + where(mk(m)) +
+                                             ": found the end of the file (is its closing " + q + " missing?)");
+  }
+
+  Mark end_of_text() const {
+    int line = 1, column = 1;
+    for (char c : text_) {
+      if (c == '\n') ++line, column = 1;
+      else ++column;
+    }
+    return Mark{source_, line, column};
+  }
 
   std::string key_here() const {
     std::string path;
@@ -142,8 +246,9 @@ class TreeBuilder : public YAML::EventHandler {
       throw ConfigError(m, key_here(), "more than " + std::to_string(limits_.max_nodes) + " values");
   }
 
-  void open(Value::Kind kind, const YAML::Mark& m, YAML::anchor_t anchor) {
+  void open(Value::Kind kind, const YAML::Mark& m, YAML::anchor_t anchor, bool flow) {
     Frame f;
+    f.flow = flow;
     f.value.kind = kind;
     f.value.mark = mk(m);
     if (!stack_.empty() && stack_.back().value.kind == Value::Kind::Map && !stack_.back().have_key)
@@ -206,6 +311,7 @@ class TreeBuilder : public YAML::EventHandler {
   static std::string join(const std::string& a, const std::string& b) { return a.empty() ? b : a + "." + b; }
 
   std::string source_;
+  const std::string& text_;
   ParseLimits limits_;
   std::vector<Frame> stack_;
   Value root_;
@@ -222,13 +328,14 @@ Value parse_text(const std::string& text, const std::string& source, const Parse
     throw ConfigError(Mark{source, 0, 0}, "",
                       "file is " + std::to_string(text.size()) + " bytes; the limit is " + std::to_string(limits.max_bytes));
   std::istringstream in(text);
-  TreeBuilder builder(source, limits);
+  TreeBuilder builder(source, text, limits);
   try {
     YAML::Parser parser(in);
     while (parser.HandleNextDocument(builder)) {
     }
   } catch (const YAML::Exception& e) {
-    throw ConfigError(Mark{source, e.mark.line + 1, e.mark.column + 1}, "", "invalid YAML: " + e.msg);
+    const auto pos = static_cast<std::size_t>(std::max(e.mark.pos, 0));
+    throw ConfigError(Mark{source, e.mark.line + 1, e.mark.column + 1}, "", "invalid YAML: " + builder.in_context(e.msg, pos));
   }
   if (builder.documents() == 0) throw ConfigError(Mark{source, 0, 0}, "", "the file is empty; expected a YAML map");
   return builder.take();

@@ -1,6 +1,6 @@
-# Malformed trial file for tests/unit/test_bad_config_corpus.cpp: a double quote that is not closed on its line: valid YAML, the string runs on over the next lines, so the id is refused.
+# Malformed trial file for tests/unit/test_bad_config_corpus.cpp: a double quote that is not closed: the string runs to the end of the file, which yaml-cpp accepts; the loader refuses it there, naming where the quote began.
 # Made from config/ch6_delay.yaml by that one change; the loader must refuse it as declared below.
-# expect: key=trial.id line=9 message="expected 1 to 48 characters"
+# expect: key=none line=36 message="while scanning a quoted scalar started at line 9, column 7: found the end of the file"
 # Thesis Ch 6, Sec 6.2: bilateral composite state convergence with a constant delay
 # T = 0.5 s (Theorem 6.2 / Appendix A). Virtual plants of Eq (6.44), stiffer environment
 # k_e = 50 N·m/rad, p = 1.7, q = 4, constant 1 N operator force. Gains: Eq (6.47).

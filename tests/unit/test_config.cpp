@@ -87,6 +87,39 @@ TEST(Config, InvalidYamlHasALine) {
   EXPECT_NE(e.problem().find("invalid YAML"), std::string::npos);
 }
 
+TEST(Config, AnUnclosedFlowCollectionOrQuoteIsNamedWhereItBegan) {
+  // yaml-cpp notices an unclosed '[' where the next line breaks it; the error also names the '['.
+  auto e = expect_error([] { parse_text("a: 1\nb:\n  c: 2\n  d: [1, 2\n  e: 3\nf: 4\n", "s.yaml"); });
+  EXPECT_EQ(e.mark().line, 5);
+  EXPECT_NE(e.problem().find("invalid YAML: while parsing a flow sequence started at line 4, column 6: "), std::string::npos)
+      << e.what();
+  EXPECT_NE(e.problem().find("']'"), std::string::npos) << e.what();
+  e = expect_error([] { parse_text("a:\n  m: {x: 1, y: 2\n  e: 3\n", "m.yaml"); });
+  EXPECT_NE(e.problem().find("while parsing a flow mapping started at line 2, column 6"), std::string::npos) << e.what();
+  // The innermost open one: the '[' inside the '{' is what a '}' cannot close.
+  e = expect_error([] { parse_text("a: {b: [1, 2}\n", "n.yaml"); });
+  EXPECT_NE(e.problem().find("while parsing a flow sequence started at line 1, column 8"), std::string::npos) << e.what();
+  // A flow map left open in a list: yaml-cpp's scanner fails before its parser opened the map,
+  // so it is found in the text (brackets in quotes and comments do not count).
+  e = expect_error([] { parse_text("c: \"[not\"  # {not\na:\n  - {x: 1, y: [2, 3]\n  - {z: '{'}\n", "l.yaml"); });
+  EXPECT_EQ(e.mark().line, 4);
+  EXPECT_NE(e.problem().find("while parsing a flow mapping started at line 3, column 5: "), std::string::npos) << e.what();
+  EXPECT_NE(e.problem().find("'}'"), std::string::npos) << e.what();
+  // A quote left open runs to the end of the file, which yaml-cpp accepts: refused here.
+  e = expect_error([] { parse_text("a: 1\nb: \"open\nc: 3\nd: 4\n", "q.yaml"); });
+  EXPECT_EQ(e.mark().line, 5) << "the end of the file, where it was noticed";
+  EXPECT_NE(e.problem().find("while scanning a quoted scalar started at line 2, column 4: found the end of the file"),
+            std::string::npos)
+      << e.what();
+  e = expect_error([] { parse_text("a: 'it''s open\n", "s.yaml"); });
+  EXPECT_NE(e.problem().find("started at line 1, column 4"), std::string::npos) << e.what();
+  // Positive controls: closed quotes with escaped quotes inside, over several lines.
+  const Value v = parse_text("a: \"say \\\"hi\\\"\"\nb: 'it''s'\nc: \"two\n  lines\"\n", "ok.yaml");
+  EXPECT_EQ(v.find("a")->value.scalar, "say \"hi\"");
+  EXPECT_EQ(v.find("b")->value.scalar, "it's");
+  EXPECT_EQ(v.find("c")->value.scalar, "two lines");
+}
+
 TEST(Config, ToYamlWritesEveryValueSoThatParsingGivesItBack) {
   const std::vector<std::string> hostile = {"q\"uote", "back\\slash", "new\nline", "a: b", "# not a comment", "- item",
                                             "{x: 1}", "[1]", "esc\x1b[2Jbel\x07", std::string("nul\0byte", 8), "tab\tcr\r",
