@@ -2,7 +2,8 @@
 # created through, and the simulated devices (device/sims/<type>.cpp are picked up here and
 # registered by registry.cpp).
 file(GLOB _sims CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sims/*.cpp)
-add_library(csc_device STATIC registry.cpp simulated.cpp sim_devices.cpp udp_bridge.cpp plugin_device.cpp ${_sims})
+add_library(csc_device STATIC registry.cpp simulated.cpp sim_devices.cpp udp_bridge.cpp plugin_device.cpp library_trust.cpp
+  ${_sims})
 # include/: the public C ABI of driver plugins (csc_teleop/device_plugin.h) and its C++ helpers.
 target_include_directories(csc_device PUBLIC ${CSC_SRC_INCLUDE} $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

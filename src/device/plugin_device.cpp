@@ -15,7 +15,8 @@
 #include <map>
 #include <mutex>
 #include <optional>
-#include <sstream>
+
+#include "device/library_trust.hpp"
 
 namespace csc::device {
 
@@ -192,12 +193,6 @@ csc_host_api make_host_api(const DeviceContext& ctx) {
 // ---------------------------------------------------------------------------------------
 // Finding and loading the library.
 
-fs::path executable_dir() {
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? fs::path() : exe.parent_path();
-}
-
 bool is_plain_name(const std::string& n) {
   return !n.empty() && std::all_of(n.begin(), n.end(), [](char ch) {
     return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
@@ -221,19 +216,6 @@ Loaded& loaded() {
 
 }  // namespace
 
-std::vector<std::string> device_plugin_search_path() {
-  std::vector<std::string> dirs;
-  if (const char* env = std::getenv("CSC_DEVICE_PLUGIN_PATH")) {
-    std::stringstream ss(env);
-    std::string d;
-    while (std::getline(ss, d, ':'))
-      if (!d.empty()) dirs.push_back(d);
-  }
-  const fs::path exe = executable_dir();
-  if (!exe.empty()) dirs.push_back((exe.parent_path() / CSC_DEVICE_PLUGIN_RELDIR).lexically_normal().string());
-  return dirs;
-}
-
 const DevicePlugin& load_device_plugin(const std::string& name, const config::Section& cfg, const std::string& key) {
   // Resolve the file first (outside the lock: only the map needs it).
   std::string file;
@@ -249,6 +231,7 @@ const DevicePlugin& load_device_plugin(const std::string& name, const config::Se
     file = p.lexically_normal().string();
     std::error_code ec;
     if (!fs::exists(file, ec)) cfg.fail(key, "device plugin library '" + file + "' does not exist");
+    if (const std::string why = untrusted_library_reason(file); !why.empty()) cfg.fail(key, "device plugin " + why);
   } else {
     if (!is_plain_name(name))
       cfg.fail(key, "expected a driver name (letters, digits, '_', '-', '.') or a path to a .so; got '" + name + "'");
@@ -455,7 +438,7 @@ std::unique_ptr<Device> make_plugin_device(const config::Section& cfg, const Dev
   const std::string name = cfg.path(
       "plugin", {"driver library: a name N (libcsc_device_N.so in $CSC_DEVICE_PLUGIN_PATH, then "
                  "<executable>/../lib/csc_teleop/devices, then the dynamic linker's path) or a path to a .so "
-                 "(relative: to the trial file)"});
+                 "inside one of those directories (relative: to the trial file)"});
   const DevicePlugin& plugin = load_device_plugin(name, cfg, "plugin");
   const csc_device_plugin& t = plugin.table;
 

@@ -4,6 +4,7 @@
 //   device:
 //     type: plugin
 //     plugin: omni_sim        # libcsc_device_omni_sim.so in the search path, or a path to a .so
+//                             # inside a driver directory (device/library_trust.hpp)
 //     ...                     # the driver's own keys, read through the host API
 //
 // The library is found in the directories of $CSC_DEVICE_PLUGIN_PATH (colon-separated), then
@@ -37,9 +38,6 @@ struct DevicePlugin {
   /// driver's are null (a version-1 driver has no wait_servo_tick).
   csc_device_plugin table{};
 };
-
-/// The directories searched for `libcsc_device_<name>.so`, in order.
-std::vector<std::string> device_plugin_search_path();
 
 /// Loads driver `name` (a name or a path containing '/'), or returns it if already loaded.
 /// Problems throw config::ConfigError at `cfg`'s key `key`.

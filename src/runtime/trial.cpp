@@ -1,5 +1,7 @@
 #include "runtime/trial.hpp"
 
+#include <sys/stat.h>
+
 #include "config/number_text.hpp"
 #include "config/excerpt.hpp"
 
@@ -157,6 +159,14 @@ void resolve_security_paths(transport::SecuritySettings& sec, const std::string&
       fail(k.key, "cannot read " + v + " (for " + name + "): " + std::strerror(errno) +
                       " (scripts/security OUT_DIR NODE... makes the credentials)");
     std::fclose(f);
+    // A key other users can read is no longer private (ssh refuses such keys too).
+    struct stat st {};
+    if (k.field == &transport::SecuritySettings::private_key && ::stat(v.c_str(), &st) == 0 && (st.st_mode & 077) != 0) {
+      char mode[8];
+      std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+      fail(k.key, v + " (for " + name + ") has mode " + mode + ": other users may read it; a private key must be " +
+                      "its owner's only (chmod 600 it)");
+    }
   }
 }
 

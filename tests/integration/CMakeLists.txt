@@ -66,3 +66,11 @@ csc_test_pch(test_hostile_text)
 add_dependencies(test_hostile_text csc-launch csc-master csc-slave csc-operator csc-sim csc-compare csc-tune csc-design)
 gtest_discover_tests(test_hostile_text DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
+
+# What another account on the machine sees: file modes, shared memory, temporary files.
+add_executable(test_local_user test_local_user.cpp)
+target_link_libraries(test_local_user PRIVATE csc_test_deps)
+csc_test_pch(test_local_user)
+add_dependencies(test_local_user csc-launch csc-master csc-slave csc-operator csc-sim csc-tune)
+gtest_discover_tests(test_local_user DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)

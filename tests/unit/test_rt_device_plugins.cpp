@@ -14,6 +14,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -47,6 +48,29 @@ const std::string kPluginDir = test::binary_path(CSC_DEVICE_PLUGIN_RELDIR);
 struct PluginPath {
   PluginPath() { ::setenv("CSC_DEVICE_PLUGIN_PATH", kPluginDir.c_str(), 1); }
   ~PluginPath() { ::unsetenv("CSC_DEVICE_PLUGIN_PATH"); }
+};
+
+// Prepends `dirs` to $CSC_DEVICE_PLUGIN_PATH while it lives: a library that a trial file names
+// by path loads only from a driver directory (device/library_trust.hpp), and these tests' own
+// libraries (the third-party build, the fake vendor libraries) are built elsewhere.
+class TrustedDirs {
+ public:
+  explicit TrustedDirs(const std::string& dirs) {
+    const char* old = std::getenv("CSC_DEVICE_PLUGIN_PATH");
+    had_ = old != nullptr;
+    if (had_) old_ = old;
+    ::setenv("CSC_DEVICE_PLUGIN_PATH", (dirs + (had_ ? ":" + old_ : std::string())).c_str(), 1);
+  }
+  ~TrustedDirs() {
+    if (had_) ::setenv("CSC_DEVICE_PLUGIN_PATH", old_.c_str(), 1);
+    else ::unsetenv("CSC_DEVICE_PLUGIN_PATH");
+  }
+  TrustedDirs(const TrustedDirs&) = delete;
+  TrustedDirs& operator=(const TrustedDirs&) = delete;
+
+ private:
+  bool had_ = false;
+  std::string old_;
 };
 
 using test::expect_config_error;
@@ -117,7 +141,11 @@ class ThirdParty : public ::testing::Test {
     built_ = true;
   }
   // A failed build fails every test of the suite (not a silent skip).
-  void SetUp() override { ASSERT_TRUE(built_) << "the third-party plugin project did not build (output above)"; }
+  void SetUp() override {
+    ASSERT_TRUE(built_) << "the third-party plugin project did not build (output above)";
+    trusted_.emplace(lib_dir_);
+  }
+  void TearDown() override { trusted_.reset(); }
   static void TearDownTestSuite() {
     delete dir_;
     dir_ = nullptr;
@@ -130,6 +158,7 @@ class ThirdParty : public ::testing::Test {
   static test::TempDir* dir_;
   static std::string lib_dir_;
   static bool built_;
+  std::optional<TrustedDirs> trusted_;
 };
 test::TempDir* ThirdParty::dir_ = nullptr;
 std::string ThirdParty::lib_dir_;
@@ -305,7 +334,7 @@ TEST_F(ThirdParty, WrongABIsAndForeignLibrariesAreRefused) {
             std::string::npos)
       << e.what();
   // A text file is no shared library: dlopen's reason is passed on.
-  const std::string junk = *dir_ / "libcsc_device_junk.so";
+  const std::string junk = lib_dir_ + "/libcsc_device_junk.so";
   std::ofstream(junk) << "not an ELF file\n";
   e = expect_config_error([&] { make_device("device:\n  type: plugin\n  plugin: " + junk + "\n"); });
   EXPECT_NE(e.problem().find("cannot load " + junk), std::string::npos) << e.what();
@@ -332,6 +361,52 @@ TEST_F(ThirdParty, TheDriversOwnChecksAndTheHostsReadsNameTheLine) {
   EXPECT_NE(e.problem().find("force_N, torque_Nm"), std::string::npos) << e.what();
   e = expect_config_error([&] { make_device(spring("  serial: " + std::string(100, 'S') + "\n")); });
   EXPECT_NE(e.problem().find("longer than the driver accepts (63 bytes)"), std::string::npos) << e.what();
+}
+
+// A trial file names code: a driver given by path loads only from a driver directory, once
+// symbolic links and '..' are resolved. The opt-in for another directory is the user's
+// environment ($CSC_DEVICE_PLUGIN_PATH), in-process and for the tools alike.
+TEST_F(ThirdParty, ADriverPathOutsideTheDriverDirectoriesIsRefusedUnlessTheUsersEnvironmentTrustsIt) {
+  trusted_.reset();
+  const TrustedDirs only_in_tree(kPluginDir);
+  auto e = expect_config_error([&] { make_device(spring()); });
+  EXPECT_EQ(e.key(), "device.plugin");
+  EXPECT_EQ(e.mark().line, 3);
+  EXPECT_NE(e.problem().find("'" + lib("spring_plant") + "' is outside the driver directories (" + kPluginDir),
+            std::string::npos)
+      << e.what();
+  EXPECT_NE(e.problem().find("add it to $CSC_DEVICE_PLUGIN_PATH"), std::string::npos) << e.what();
+  // A symbolic link in a driver directory to the library elsewhere, and a '..' out of one.
+  test::TempDir links("plugin_links");
+  std::filesystem::create_symlink(lib("spring_plant"), links / "libcsc_device_linked.so");
+  {
+    const TrustedDirs with_links(links.path());
+    e = expect_config_error([&] { make_device("device:\n  type: plugin\n  plugin: " + links / "libcsc_device_linked.so" + "\n"); });
+    EXPECT_NE(e.problem().find("is outside the driver directories"), std::string::npos) << e.what();
+    e = expect_config_error([&] {
+      make_device("device:\n  type: plugin\n  plugin: " + links.path() + "/../" +
+                  std::filesystem::relative(lib("spring_plant"), std::filesystem::path(links.path()).parent_path()).string() + "\n");
+    });
+    EXPECT_NE(e.problem().find("is outside the driver directories"), std::string::npos) << e.what();
+  }
+  {
+    const TrustedDirs trusted(lib_dir_);
+    EXPECT_NO_THROW(make_device(spring())) << "positive control: the user trusts its directory";
+  }
+  // The tools: refused (exit 2, before anything runs) without the environment, run with it.
+  test::TempDir dir("plugin_policy");
+  const std::vector<std::string> sim = {test::binary_path("nodes/csc-sim"), test::source_path("config/ch6_delay.yaml"),
+                                        "--duration", "0.2", "--no-plot", "--output", dir / "sim", "--set",
+                                        "nodes.slave.device={type: plugin, plugin: " + lib("spring_plant") +
+                                            ", command_unit: torque_Nm, mass_kg: 1, spring: {stiffness_N_m: 5}}"};
+  const auto refused = test::run(sim, 60s, dir / "refused.out");
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  EXPECT_NE(refused.output.find("key 'nodes.slave.device.plugin'"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("is outside the driver directories"), std::string::npos) << refused.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "sim")) << "nothing ran";
+  const TrustedDirs trusted(lib_dir_);
+  const auto ran = test::run(sim, 60s, dir / "ran.out");
+  EXPECT_EQ(ran.exit_code, 0) << ran.output;
 }
 
 // A whole Ch 6 trial (Omni operator, two Qube-Servos) with every device a plugin, on the
@@ -376,6 +451,7 @@ TEST_F(ThirdParty, ANodeLoadsPluginsByNameAndStopsWithExit7WhenADriverCannotOpen
                               "nodes.slave.device.plugin=qube_servo2_sim"},
                              60s, dir / "sim.out");
   EXPECT_EQ(sim.exit_code, 0) << sim.output;
+  const TrustedDirs trusted(lib_dir_);  // the spring plant by path, from its build directory
   const test::Isolation iso(31);
   const auto r = test::run(
       test::cat({test::binary_path("nodes/csc-slave"), test::source_path("config/ch6_delay.yaml"), "--output", dir / "run"},
@@ -402,7 +478,7 @@ const std::string kFakeVendorDir = test::binary_path("tests/fake_vendor");
 // again afterwards (a test process may run several devices).
 class FakeVendor {
  public:
-  explicit FakeVendor(const std::string& name) : dir_(name), log_(dir_ / "vendor.log") {
+  explicit FakeVendor(const std::string& name) : dir_(name), log_(dir_ / "vendor.log"), trusted_(kFakeVendorDir) {
     ::setenv("CSC_FAKE_VENDOR_LOG", log_.c_str(), 1);
   }
   ~FakeVendor() {
@@ -440,6 +516,7 @@ class FakeVendor {
  private:
   test::TempDir dir_;
   std::string log_;
+  TrustedDirs trusted_;  // the fake libraries are given by path (`library:`)
 };
 
 std::string touch_yaml(const std::string& extra = "") {
@@ -609,8 +686,24 @@ TEST(VendorDrivers, TheTouchsFailuresAreClear) {
     EXPECT_EQ(ticks, 50) << "every tick until the servo loop stalled";
   }
   // A period the HD scheduler cannot run at (whole Hz only): refused with the key's line.
+  const TrustedDirs trusted(kFakeVendorDir);
   auto e = expect_config_error([&] { make_device(touch_yaml(), {"operator", 3'000'000 / 7, nullptr}); });
   EXPECT_NE(e.problem().find("no whole number of scheduler ticks per second"), std::string::npos) << e.what();
+}
+
+// The vendor library is code too: named by path, it loads only from a driver directory
+// (refused at load, naming the key), unless the user's environment trusts its directory.
+TEST(VendorDrivers, AVendorLibraryPathOutsideTheDriverDirectoriesIsRefusedAtLoad) {
+  const PluginPath path;
+  for (const auto& [yaml, role] : {std::pair{touch_yaml(), "operator"}, std::pair{qube_yaml(), "slave"}}) {
+    SCOPED_TRACE(role);
+    auto e = expect_config_error([&] { make_device(yaml, {role, kMs, nullptr}); });
+    EXPECT_EQ(e.key(), "device.library");
+    EXPECT_EQ(e.mark().line, 4);
+    EXPECT_NE(e.problem().find("is outside the driver directories"), std::string::npos) << e.what();
+    const TrustedDirs trusted(kFakeVendorDir);
+    EXPECT_NO_THROW(make_device(yaml, {role, kMs, nullptr})) << "positive control";
+  }
 }
 
 // The Qube-Servo 2 on the HIL API: open zeroes the encoder and the motor, arms the board's

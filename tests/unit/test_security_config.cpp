@@ -12,9 +12,11 @@
 #include "config/value.hpp"
 #include "runtime/trial.hpp"
 #include "support/security_yaml.hpp"
+#include "support/process.hpp"
 #include "support/reference.hpp"
 
 using namespace csc;
+using namespace std::chrono_literals;
 
 namespace {
 
@@ -31,6 +33,9 @@ struct Dir {
     std::filesystem::create_directories(dir / "creds");
     for (const char* n : {"operator", "master", "slave", "launcher", "other"})
       for (const char* ext : {".pem", ".key", ".permissions.p7s"}) std::ofstream(dir / (std::string("creds/") + n + ext));
+    for (const char* n : {"operator", "master", "slave", "launcher", "other"})
+      std::filesystem::permissions(dir / (std::string("creds/") + n + ".key"), std::filesystem::perms::owner_read |
+                                                                                  std::filesystem::perms::owner_write);
     std::ofstream(dir / "creds/ca.pem");
     std::ofstream(dir / "creds/governance.p7s");
   }
@@ -124,6 +129,51 @@ TEST(SecurityConfig, MissingFileIsRefusedAtItsKey) {
   // A node's own key is named at the node.
   const std::string n = error_of(d.write(base_text() + kSecurity), {"nodes.master.network.security.private_key=nope.key"});
   EXPECT_NE(n.find("nodes.master.network.security.private_key"), std::string::npos) << n;
+}
+
+// Like ssh, the loader refuses a private key that other users may read or write.
+TEST(SecurityConfig, APrivateKeyOthersMayReadIsRefusedAtItsKey) {
+  Dir d;
+  const std::string trial = d.write(base_text() + kSecurity);
+  EXPECT_EQ(error_of(trial), "") << "positive control: every key 0600";
+  namespace fs = std::filesystem;
+  for (const fs::perms p : {fs::perms::group_read, fs::perms::others_read, fs::perms::others_write}) {
+    fs::permissions(d.dir / "creds/slave.key", fs::perms::owner_read | fs::perms::owner_write | p);
+    const std::string e = error_of(trial);
+    EXPECT_NE(e.find("key 'network.security.private_key'"), std::string::npos) << e;
+    EXPECT_NE(e.find("creds/slave.key (for slave) has mode 06"), std::string::npos) << e;
+    EXPECT_NE(e.find("chmod 600"), std::string::npos) << e;
+  }
+}
+
+// scripts/security gives every private key mode 0600 whatever the umask, and tightens a key
+// it reuses (one copied with a looser mode, or made by an older version).
+TEST(SecurityConfig, TheCredentialsScriptKeepsEveryPrivateKeyTheOwnersOnly) {
+  test::TempDir d("security-modes");
+  namespace fs = std::filesystem;
+  const std::string creds = d / "creds";
+  const std::string script = test::source_path("scripts/security");
+  auto make = [&](const std::string& log) {
+    return test::run({"/bin/sh", "-c", "umask 000; exec /bin/bash \"$0\" \"$1\" master slave --domain 7", script, creds}, 60s,
+                     d / log);
+  };
+  const auto first = make("first.out");
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  std::size_t keys = 0;
+  for (const auto& e : fs::directory_iterator(creds)) {
+    const auto perms = fs::status(e.path()).permissions();
+    if (e.path().extension() == ".key") {
+      ++keys;
+      EXPECT_EQ(perms & fs::perms::all, fs::perms::owner_read | fs::perms::owner_write) << e.path();
+    }
+  }
+  EXPECT_EQ(keys, 4u) << "ca, master, slave, launcher";
+  EXPECT_EQ(fs::status(creds).permissions() & fs::perms::all, fs::perms::owner_all) << "it holds the CA's key";
+  fs::permissions(creds + "/slave.key", fs::perms::owner_all | fs::perms::group_read | fs::perms::others_read);
+  const auto again = make("again.out");
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  EXPECT_EQ(fs::status(creds + "/slave.key").permissions() & fs::perms::all, fs::perms::owner_read | fs::perms::owner_write);
+  EXPECT_NE(again.output.find("slave.key"), std::string::npos) << "it says so:\n" << again.output;
 }
 
 TEST(SecurityConfig, IncompleteSectionAndUnknownKeyAreRefused) {

@@ -338,8 +338,7 @@ static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t), "a fu
 csc::plugin::Driver* create_geomagic_touch(const csc::plugin::Config& cfg, csc_device_info& info) {
   using N = csc::plugin::NumberSpec;
   Settings s;
-  s.library = cfg.text_or("library", "libHD.so",
-                          {"the OpenHaptics HD library: a name for the dynamic linker (LD_LIBRARY_PATH) or a path"});
+  s.library = csc::device::vendor::library_key(cfg, "library", "libHD.so", "the OpenHaptics HD library");
   s.device_name = cfg.text_or("device_name", "", {"hdInitDevice's device name (\"\": the default device)"});
   const std::string axis = cfg.choice_or("axis", "x", {"x", "y", "z"}, {"tip axis of the HD frame the joint follows"});
   s.axis = axis == "x" ? 0 : axis == "y" ? 1 : 2;

@@ -268,8 +268,7 @@ class QubeServo2Hil final : public csc::plugin::Driver {
 csc::plugin::Driver* create_qube(const csc::plugin::Config& cfg, csc_device_info& info) {
   using N = csc::plugin::NumberSpec;
   Settings s;
-  s.library = cfg.text_or("library", "libhil.so",
-                          {"the Quanser HIL library: a name for the dynamic linker (LD_LIBRARY_PATH) or a path"});
+  s.library = csc::device::vendor::library_key(cfg, "library", "libhil.so", "the Quanser HIL library");
   s.card_type = cfg.text_or("card_type", "qube_servo2_usb", {"hil_open's card type"});
   s.card_identifier = cfg.text_or("card_identifier", "0", {"hil_open's card identifier (\"0\": the first board)"});
   s.voltage_limit_V = cfg.number_or("voltage_limit_V", 10.0,

@@ -12,7 +12,23 @@
 #include <stdexcept>
 #include <string>
 
+#include "csc_teleop/device_plugin.hpp"
+#include "device/library_trust.hpp"
+
 namespace csc::device::vendor {
+
+/// The vendor library of key `key`: a name for the dynamic linker's search (`fallback` by
+/// default), or a path, which must lie in a driver directory (device/library_trust.hpp: a
+/// trial file chooses no code outside them); refused through `cfg` otherwise.
+inline std::string library_key(const csc::plugin::Config& cfg, const std::string& key, const std::string& fallback,
+                               const std::string& what) {
+  const std::string doc = what + ": a name for the dynamic linker (LD_LIBRARY_PATH) or a path inside a driver directory "
+                                 "($CSC_DEVICE_PLUGIN_PATH)";
+  const std::string file = cfg.text_or(key, fallback, {doc.c_str()});
+  if (file.find('/') != std::string::npos)
+    if (const std::string why = untrusted_library_reason(file); !why.empty()) cfg.fail(key, what + " " + why);
+  return file;
+}
 
 /// CLOCK_MONOTONIC now, ns: the clock of the node's loop, for the times a driver stamps in its
 /// vendor's threads (servo ticks, the watchdog's last write).
