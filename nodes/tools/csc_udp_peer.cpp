@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
                                                             {"stale", stale},         {"malformed", malformed},
                                                             {"nonfinite", nonfinite}, {"states_sent", sent},
                                                             {"watchdog_expiries", expiries}};
-    for (const auto& [k, v] : counts) e << YAML::Key << k << YAML::Value << static_cast<U64>(v);
+    for (const auto& [key, count] : counts) e << YAML::Key << key << YAML::Value << static_cast<U64>(count);
     e << YAML::Key << "watchdog_command_timeout_ms" << YAML::Value << Number{command_timeout_s * 1e3, "%.3f"};
     if (expiries > 0)
       e << YAML::Key << "last_expiry" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "at_s" << YAML::Value

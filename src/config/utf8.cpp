@@ -1,6 +1,7 @@
 #include "config/utf8.hpp"
 
 #include <cstdint>
+#include <cstdio>
 
 namespace csc::config {
 
@@ -48,6 +49,18 @@ std::string valid_utf8(std::string_view s) {
     i += n == 0 ? 1 : n;
   }
   return out;
+}
+
+bool is_terminal_control(char32_t cp) noexcept {
+  return cp < 0x20 || (cp >= 0x7F && cp <= 0x9F) || cp == 0x200E || cp == 0x200F || cp == 0x2028 || cp == 0x2029 ||
+         (cp >= 0x202A && cp <= 0x202E) || (cp >= 0x2066 && cp <= 0x2069);
+}
+
+std::string control_escape(char32_t cp) {
+  char b[12];
+  if (cp <= 0xFF) std::snprintf(b, sizeof b, "\\x%02x", static_cast<unsigned>(cp));
+  else std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned>(cp));
+  return b;
 }
 
 }  // namespace csc::config

@@ -1,5 +1,6 @@
 #include "config/value.hpp"
 #include "config/excerpt.hpp"
+#include "config/utf8.hpp"
 #include "config/yaml_emit.hpp"
 
 #include <yaml-cpp/emitter.h>
@@ -420,18 +421,18 @@ void apply_override(Value& root, const std::string& assignment) {
 std::string excerpt(const std::string& text, std::size_t max_chars) {
   std::string out;
   std::size_t shown = 0;
-  for (char c : text) {
-    const auto u = static_cast<unsigned char>(c);
+  for (std::size_t i = 0; i < text.size();) {
     // Cut at a character boundary (not inside a UTF-8 sequence); the count is of bytes.
-    if (shown >= max_chars && (u & 0xC0) != 0x80) return out + "… (" + std::to_string(text.size()) + " bytes)";
-    if (c == '\n') out += "\\n";
-    else if (c == '\t') out += "\\t";
-    else if (u < 0x20 || u == 0x7f) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\x%02x", u);
-      out += b;
-    } else out += c;
-    ++shown;
+    if (shown >= max_chars) return out + "… (" + std::to_string(text.size()) + " bytes)";
+    char32_t cp = 0;
+    const std::size_t n = utf8_sequence(text, i, cp);
+    if (n == 0) out += control_escape(static_cast<unsigned char>(text[i]));  // not UTF-8: the byte
+    else if (cp == '\n') out += "\\n";
+    else if (cp == '\t') out += "\\t";
+    else if (is_terminal_control(cp)) out += control_escape(cp);
+    else out.append(text, i, n);
+    shown += n == 0 ? 1 : n;
+    i += n == 0 ? 1 : n;
   }
   return out;
 }

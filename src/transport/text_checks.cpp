@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <cstdio>
 
 #include "config/utf8.hpp"
 
@@ -12,19 +11,6 @@ namespace {
 
 constexpr std::string_view kReplacement = "\xEF\xBF\xBD";  // U+FFFD
 constexpr std::string_view kEllipsis = "\xE2\x80\xA6";     // U+2026
-
-/// Code points a terminal acts on or that hide or reorder text: shown as escapes.
-bool is_control(char32_t cp) {
-  return cp < 0x20 || (cp >= 0x7F && cp <= 0x9F) || cp == 0x200E || cp == 0x200F || cp == 0x2028 || cp == 0x2029 ||
-         (cp >= 0x202A && cp <= 0x202E) || (cp >= 0x2066 && cp <= 0x2069);
-}
-
-std::string escape(char32_t cp) {
-  char b[12];
-  if (cp <= 0xFF) std::snprintf(b, sizeof b, "\\x%02x", static_cast<unsigned>(cp));
-  else std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned>(cp));
-  return b;
-}
 
 }  // namespace
 
@@ -39,7 +25,7 @@ std::string sanitize_text(std::string_view in, std::size_t max_bytes) {
     char32_t cp = 0;
     const std::size_t n = config::utf8_sequence(in, i, cp);
     if (n == 0) out += kReplacement;
-    else if (is_control(cp)) out += escape(cp);
+    else if (config::is_terminal_control(cp)) out += config::control_escape(cp);
     else out.append(in.substr(i, n));
     i += n == 0 ? 1 : n;
     if (out.size() <= room) cut = out.size();
@@ -49,8 +35,6 @@ std::string sanitize_text(std::string_view in, std::size_t max_bytes) {
   if (max_bytes >= kEllipsis.size()) out += kEllipsis;
   return out;
 }
-
-bool is_clean_text(std::string_view s, std::size_t max_bytes) { return sanitize_text(s, max_bytes) == s; }
 
 void sanitize(NodeStatus& s) {
   s.node = sanitize_text(s.node, kMaxNodeNameBytes);

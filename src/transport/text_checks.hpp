@@ -28,9 +28,6 @@ inline constexpr std::size_t kMaxTextBytes = 256;     ///< NodeStatus.message, T
 /// and ended with "…" when longer. Idempotent: sanitizing its result changes nothing.
 std::string sanitize_text(std::string_view in, std::size_t max_bytes);
 
-/// True when sanitize_text(s, max_bytes) == s.
-bool is_clean_text(std::string_view s, std::size_t max_bytes);
-
 /// Every text field of a received status bounded and cleaned (see sanitize_text); a state
 /// outside NodeState reads as Starting (not ready, not running).
 void sanitize(NodeStatus& s);

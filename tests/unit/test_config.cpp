@@ -1,6 +1,7 @@
 // Config loader: marks, duplicates, aliases, typed reads, unknown keys, overrides.
 #include <gtest/gtest.h>
 
+#include "config/excerpt.hpp"
 #include "config/section.hpp"
 #include "config/value.hpp"
 
@@ -171,6 +172,17 @@ TEST(Config, ToYamlWritesEveryValueSoThatParsingGivesItBack) {
   bad.entries.push_back(e);
   EXPECT_EQ(parse_text(to_yaml(bad), "bad.yaml").find("k")->value.scalar,
             "a\xEF\xBF\xBD" "b\xEF\xBF\xBD\xEF\xBF\xBD" "c\xEF\xBF\xBD");
+}
+
+TEST(Config, ErrorMessagesQuoteAValueWithoutAnythingThatDrivesATerminal) {
+  EXPECT_EQ(excerpt("a\x1b[2J\xC2\x9B" "b\xFF" "c\xE2\x80\xAE" "d\n\t\xC3\xA9"), "a\\x1b[2J\\x9bb\\xffc\\u202ed\\n\\t\xC3\xA9");
+  const std::string cut = excerpt(std::string(100, 'x'));
+  EXPECT_EQ(cut, std::string(60, 'x') + "\xE2\x80\xA6 (100 bytes)");
+  // Where it reaches the terminal: a value the loader refuses.
+  Value v = parse_text("p: \"\\e]0;title\\a\"\n", "t.yaml");
+  auto e = expect_error([&] { Section(v, "", nullptr).number("p", {"", 0, 1, false}); });
+  EXPECT_NE(std::string(e.what()).find("\\x1b]0;title\\x07"), std::string::npos) << e.what();
+  EXPECT_EQ(std::string(e.what()).find('\x1b'), std::string::npos) << e.what();
 }
 
 TEST(Config, OverrideReplacesAndCreates) {

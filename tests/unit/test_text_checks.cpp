@@ -83,9 +83,7 @@ TEST(TextChecks, AnyBytesComeOutBoundedPrintableAndUnchangedBySecondPass) {
     ASSERT_LE(once.size(), 256u);
     ASSERT_TRUE(printable_utf8(once)) << k;
     ASSERT_EQ(sanitize_text(once, 256), once) << k;
-    ASSERT_TRUE(transport::is_clean_text(once, 256));
   }
-  EXPECT_FALSE(transport::is_clean_text("a\x1b", 256));
 }
 
 TEST(TextChecks, StatusAndCommandFieldsAreBoundedAndAnUnknownStateReadsAsStarting) {
