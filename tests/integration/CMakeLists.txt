@@ -57,3 +57,20 @@ csc_test_pch(test_hostile_paths)
 add_dependencies(test_hostile_paths csc-launch csc-master csc-slave csc-operator csc-sim csc-compare csc-tune)
 gtest_discover_tests(test_hostile_paths DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
+
+# Hostile text (paths, trial strings, a peer's statuses and commands) through every file the
+# tools write and the launcher's terminal output.
+add_executable(test_hostile_text test_hostile_text.cpp)
+target_link_libraries(test_hostile_text PRIVATE csc_test_deps csc_node)
+csc_test_pch(test_hostile_text)
+add_dependencies(test_hostile_text csc-launch csc-master csc-slave csc-operator csc-sim csc-compare csc-tune csc-design)
+gtest_discover_tests(test_hostile_text DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
+
+# What another account on the machine sees: file modes, shared memory, temporary files.
+add_executable(test_local_user test_local_user.cpp)
+target_link_libraries(test_local_user PRIVATE csc_test_deps)
+csc_test_pch(test_local_user)
+add_dependencies(test_local_user csc-launch csc-master csc-slave csc-operator csc-sim csc-tune)
+gtest_discover_tests(test_local_user DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)

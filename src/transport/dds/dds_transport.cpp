@@ -15,6 +15,7 @@
 #include <variant>
 
 #include "transport/dds/dds_limits.hpp"
+#include "transport/text_checks.hpp"
 
 namespace csc::transport::dds {
 
@@ -328,10 +329,22 @@ void DdsControlChannel::on_command(std::function<void(const TrialCommand&, std::
 }
 std::uint64_t DdsControlChannel::dispatch_dropped() const noexcept { return dispatch_->dropped(); }
 
+// Peer text is bounded and made printable before any handler (a log, a file, a terminal) sees
+// it, whichever vendor took it (text_checks.hpp).
 void DdsControlChannel::deliver(NodeStatus&& s, std::int64_t arrival_ns) noexcept {
+  try {
+    sanitize(s);
+  } catch (...) {  // no memory for the checked text: the item is lost, like a full queue
+    return;
+  }
   dispatch_->push(std::move(s), arrival_ns);
 }
 void DdsControlChannel::deliver(TrialCommand&& c, std::int64_t arrival_ns) noexcept {
+  try {
+    sanitize(c);
+  } catch (...) {
+    return;
+  }
   dispatch_->push(std::move(c), arrival_ns);
 }
 
