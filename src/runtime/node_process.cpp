@@ -89,6 +89,23 @@ using config::Number;
 using config::Text;
 using U64 = unsigned long long;
 
+// The check of the design's delay assumption (safety.delay_guard): its band and action, and how
+// often an input's visible delay left the band for longer than the hold.
+void emit_delay_check(YAML::Emitter& e, const Trial& trial, const TrialNode& node, const NodeRuntime& rt) {
+  const auto& sf = trial.safety;
+  const auto& w = rt.delay_warnings();
+  const char* action = sf.delay_band_ns == 0 ? "off" : sf.delay_warn_only ? "warn" : sf.redesign ? "redesign" : "safe_state";
+  e << YAML::Key << "delay_check" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "band_ms" << YAML::Value
+    << Number{static_cast<double>(sf.delay_band_ns) * 1e-6} << YAML::Key << "action" << YAML::Value << Text{action}
+    << YAML::Key << "trips" << YAML::Value << static_cast<U64>(w.trips);
+  if (w.trips > 0)
+    e << YAML::Key << "first_at_s" << YAML::Value << Number{w.first_at_s} << YAML::Key << "first_input" << YAML::Value
+      << Text{node.spec.inputs[static_cast<std::size_t>(w.first_input)].name} << YAML::Key << "first_delay_ms"
+      << YAML::Value << Number{w.first_delay_s * 1e3} << YAML::Key << "worst_excess_ms" << YAML::Value
+      << Number{w.worst_excess_s * 1e3};
+  e << YAML::EndMap << YAML::Comment("visible delay outside the design band (the trips of action warn)");
+}
+
 // The node's summary (<node>.summary.yaml), in parts. Emitted by yaml-cpp (config/yaml_emit.hpp):
 // the message may hold text from a peer (an emergency stop's sender and reason).
 void emit_header(YAML::Emitter& e, const Trial& trial, const TrialNode& node, const NodeRuntime& rt, Fault fault,
@@ -104,6 +121,7 @@ void emit_header(YAML::Emitter& e, const Trial& trial, const TrialNode& node, co
     << Number{static_cast<double>(rt.redesign_delay_ns()) * 1e-9} << YAML::Key << "at_s" << YAML::Value
     << Number{static_cast<double>(rt.redesign_at_ns()) * 1e-9} << YAML::EndMap
     << YAML::Comment("safety.delay_guard.action redesign");
+  emit_delay_check(e, trial, node, rt);
   e << YAML::Key << "realtime" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "sched_fifo" << YAML::Value
     << rr.fifo << YAML::Key << "memory_locked" << YAML::Value << rr.memory_locked << YAML::Key << "warnings"
     << YAML::Value << rr.warnings.size() << YAML::EndMap;
@@ -150,7 +168,7 @@ void emit_input(YAML::Emitter& e, const NodeRuntime& rt, const InputPortSpec& in
   const std::pair<const char*, std::uint64_t> counts[] = {
       {"received", c.received},          {"rejected_nonfinite", c.rejected_nonfinite},
       {"rejected_fingerprint", c.rejected_fingerprint}, {"rejected_shape", c.rejected_shape},
-      {"backend_dropped", c.backend_dropped}, {"lost_injected", c.delay.lost},
+      {"rejected_stale", c.rejected_stale},  {"backend_dropped", c.backend_dropped}, {"lost_injected", c.delay.lost},
       {"overtaken", c.delay.overtaken},  {"duplicates", c.delay.duplicates},
       {"overflow", c.delay.overflow},    {"restarts", c.delay.restarts},
       {"peer_losses", c.peer_losses}};
@@ -234,6 +252,21 @@ std::string reengaged_message(const NodeRuntime& rt, const Trial& trial) {
                 static_cast<unsigned long long>(rt.input_counters(i < 0 ? 0 : i).delay.restarts),
                 msec(trial.safety.reengage_ramp_ns));
   return b + engagement_counts(rt);
+}
+
+// The default delay check tripped (safety.delay_guard action warn): the first excursion, loudly.
+std::string delay_check_message(const NodeRuntime& rt, const Trial& trial) {
+  const auto w = rt.delay_warnings();
+  const auto& in = rt.spec().inputs[static_cast<std::size_t>(w.first_input < 0 ? 0 : w.first_input)];
+  char b[420];
+  std::snprintf(b, sizeof b,
+                "delay check: '%s' from %s seen with %.1f ms delay at t = %.3f s, outside the design's %.1f ± %.1f ms for "
+                "more than %.0f ms (%llu time%s so far): the gains assume the design delay; the node keeps running "
+                "(safety.delay_guard: set action safe_state to stop instead, or off)",
+                in.name.c_str(), in.peer.c_str(), w.first_delay_s * 1e3, w.first_at_s, msec(in.design_delay_ns),
+                msec(trial.safety.delay_band_ns), msec(trial.safety.delay_hold_ns), static_cast<unsigned long long>(w.trips),
+                w.trips == 1 ? "" : "s");
+  return b;
 }
 
 std::string fault_message(const NodeRuntime& rt, const Trial& trial) {
@@ -397,7 +430,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
       st.fingerprint = trial->fingerprint;
       st.incarnation = node->spec.incarnation;
       Fault reported = Fault::None;
-      std::uint64_t losses_seen = 0, reengaged_seen = 0, redesigns_seen = 0;
+      std::uint64_t losses_seen = 0, reengaged_seen = 0, redesigns_seen = 0, delay_trips_seen = 0;
       std::int64_t last_trip = -1;
       std::optional<RedesignPlan> outgoing;  // the coordinator's plan, broadcast until its switch time
       std::optional<RedesignPlan> request;   // a tripped non-coordinator's proposal, sent until answered
@@ -508,6 +541,13 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
         }
         losses_seen = losses;
         reengaged_seen = reengaged;
+        if (const std::uint64_t trips = rt.delay_warning_trips(); trips != delay_trips_seen && !estop.load()) {
+          delay_trips_seen = trips;
+          const std::string m = delay_check_message(rt, *trial);
+          log->warn("{}", m);
+          std::lock_guard<std::mutex> l(msg_mu);
+          if (final_message.empty()) final_message = m;  // a fault's message stands
+        }
         {
           std::lock_guard<std::mutex> l(msg_mu);
           st.message = final_message;

@@ -95,6 +95,7 @@ void NodeRuntime::reset_inputs(std::int64_t t0_ns) {
     in.warned = false;
   }
   delay_warnings_ = {};
+  delay_trips_.store(0);
   fault_value_ = 0.0;
   fault_joint_ = -1;
   fault_velocity_ = false;
@@ -205,12 +206,12 @@ void NodeRuntime::note_delay_warning(std::int64_t now_ns, int i, double delay_s)
   w.worst_excess_s = std::max(w.worst_excess_s, std::abs(delay_s - static_cast<double>(in.spec.design_delay_ns) * 1e-9));
   if (in.warned || now_ns - in.out_of_band_since_ns < spec_.safety.delay_hold_ns) return;
   in.warned = true;  // one trip per excursion out of the band
-  if (w.trips == 0) {
+  if (delay_trips_.load(std::memory_order_relaxed) == 0) {
     w.first_at_s = static_cast<double>(now_ns - t0_ns_) * 1e-9;
     w.first_input = i;
     w.first_delay_s = delay_s;
   }
-  ++w.trips;
+  delay_trips_.fetch_add(1, std::memory_order_release);
 }
 
 void NodeRuntime::enter_fault(Fault f, int input) noexcept {

@@ -252,8 +252,14 @@ class NodeRuntime {
     double first_delay_s = 0;
     double worst_excess_s = 0;
   };
-  /// Read after the loop stopped, or racily (counts only) by the status thread.
-  const DelayWarnings& delay_warnings() const noexcept { return delay_warnings_; }
+  /// Read after the loop stopped; while it runs, delay_warning_trips() and, once that is above
+  /// zero, the first_* members (written before the first trip is published) may be read.
+  DelayWarnings delay_warnings() const noexcept {
+    DelayWarnings w = delay_warnings_;
+    w.trips = delay_trips_.load(std::memory_order_acquire);
+    return w;
+  }
+  std::uint64_t delay_warning_trips() const noexcept { return delay_trips_.load(std::memory_order_acquire); }
   /// True while the safety gain ramps in (after a re-engagement or a join).
   bool ramping_in() const noexcept { return engage_ == Engage::RampIn; }
   /// True when the run began with join() rather than start().
@@ -356,7 +362,8 @@ class NodeRuntime {
   int fault_joint_ = -1;
   bool fault_velocity_ = false;
   SendFaultCounters send_fault_counters_;
-  DelayWarnings delay_warnings_;
+  DelayWarnings delay_warnings_;  // trips: see delay_trips_
+  std::atomic<std::uint64_t> delay_trips_{0};
   int law_columns_ = 0;
   bool device_zeroed_ = false;
   // Re-design (schedule_redesign): the plan is written before `pending_` is released; the loop
