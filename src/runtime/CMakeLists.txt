@@ -9,7 +9,8 @@ target_link_libraries(csc_runtime PUBLIC csc_control csc_device csc_transport cs
 target_compile_options(csc_runtime PRIVATE ${CSC_WARNINGS})
 
 # Node processes: the real-time loop on a DDS transport.
-add_library(csc_node STATIC node_process.cpp network_transport.cpp)
+add_library(csc_node STATIC node_process.cpp network_transport.cpp node_session.cpp node_lifecycle.cpp peer_table.cpp
+  node_commands.cpp redesign_coordinator.cpp status_publisher.cpp node_messages.cpp node_summary.cpp)
 target_link_libraries(csc_node PUBLIC csc_runtime csc_transport_fastdds csc_transport_cyclonedds spdlog::spdlog fmt::fmt
   CLI11::CLI11)
 target_compile_options(csc_node PRIVATE ${CSC_WARNINGS})

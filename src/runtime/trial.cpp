@@ -40,6 +40,12 @@ std::int64_t Trial::loop_phase_ns(std::uint32_t index) const {
   return static_cast<std::int64_t>(index) * period_ns / static_cast<std::int64_t>(nodes.size());
 }
 
+const std::string& Trial::coordinator() const {
+  for (const auto& n : nodes)
+    if (n.name == "master") return n.name;
+  return nodes.front().name;
+}
+
 TrialNode* Trial::node(const std::string& name) {
   for (auto& n : nodes)
     if (n.name == name) return &n;

@@ -92,6 +92,9 @@ struct Trial {
   transport::NetworkSettings network_for(const std::string& participant) const;
   /// Names of the hosts the nodes name ("" for nodes without a host), in trial order.
   std::vector<std::string> hosts() const;
+  /// The node that starts the trial and decides its re-designs: "master" when the trial has a
+  /// node of that name, else its first node.
+  const std::string& coordinator() const;
   /// Offset of node `index`'s deadlines from the common start: index · period / nodes when
   /// `stagger_loops`. Loops of nodes sharing a machine would otherwise wake at the same
   /// instant and queue behind each other on the cores (measured here: p99 period error 1.6×

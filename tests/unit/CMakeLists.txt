@@ -21,3 +21,5 @@ add_dependencies(test_rt_device_plugins csc_device_omni_sim csc_device_qube_serv
   csc_device_quanser_qube_servo2 csc_fake_hd csc_fake_hil csc-sim csc-slave csc-master csc-operator)
 # The loop's zero-allocation test runs over every DDS backend by name (make_network_transport).
 target_link_libraries(test_rt_loop_no_alloc PRIVATE csc_node)
+# The node process's parts (lifecycle, peer table, commands, coordinator, status) live in csc_node.
+target_link_libraries(test_node_lifecycle PRIVATE csc_node)
