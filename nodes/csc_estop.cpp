@@ -22,6 +22,7 @@
 #include "runtime/network_transport.hpp"
 #include "runtime/node_process.hpp"
 #include "runtime/trial.hpp"
+#include "transport/dds/wan_profile.hpp"
 
 namespace {
 
@@ -73,7 +74,7 @@ int main(int argc, char** argv) {
   std::int64_t first_send_ns = 0;
   try {
     // DDS-Security: csc-estop acts for the operator station with the launcher's identity.
-    csc::transport::NetworkSettings settings = *net;
+    csc::transport::NetworkSettings settings = csc::transport::dds::wan_client_settings(*net);  // wan: connects out
     if (trial->network.security.enabled()) settings.security = trial->network_for("launcher").security;
     auto transport = csc::runtime::make_network_transport(settings, "csc-" + trial->id + "-estop");
     auto control = transport->make_control_channel("estop");

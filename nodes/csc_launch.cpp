@@ -24,6 +24,7 @@
 #include "runtime/clock.hpp"
 #include "runtime/network_transport.hpp"
 #include "runtime/trial_summary.hpp"
+#include "transport/dds/wan_profile.hpp"
 
 namespace {
 
@@ -141,7 +142,11 @@ int main(int argc, char** argv) {
   try {
     // On this machine's interfaces: those of its first node (a multi-host trial's nodes list
     // their own interfaces and peers).
-    auto net = host.empty() ? trial->network : trial->node(local.front()->nodes.front())->network;
+    // Profile wan: the launcher is a client of the discovery server that connects out from
+    // this site (its own listening port is not forwarded).
+    const auto& first_net = trial->node(local.front()->nodes.front())->network;
+    auto net = csc::transport::dds::wan_client_settings(
+        host.empty() && first_net.profile != csc::transport::NetworkProfile::Wan ? trial->network : first_net);
     // DDS-Security: the launcher has its own identity, the trial's network.security with
     // {node} = "launcher" (scripts/security always makes it).
     if (trial->network.security.enabled()) net.security = trial->network_for("launcher").security;

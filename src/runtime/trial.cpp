@@ -17,6 +17,8 @@
 #include <stdexcept>
 
 #include "device/registry.hpp"
+#include "transport/dds/network_checks.hpp"
+#include "transport/dds/wan_profile.hpp"
 
 namespace csc::runtime {
 
@@ -55,7 +57,7 @@ TrialNode* Trial::node(const std::string& name) {
 bool same_network_settings(const transport::NetworkSettings& a, const transport::NetworkSettings& b) {
   return a.backend == b.backend && a.domain == b.domain && a.partition == b.partition && a.interfaces == b.interfaces &&
          a.peers == b.peers && a.shared_memory == b.shared_memory && a.receive_buffer_bytes == b.receive_buffer_bytes &&
-         a.security == b.security;
+         a.security == b.security && a.profile == b.profile && a.wan == b.wan;
 }
 
 const ProcessGroup* Trial::process(const std::string& name) const {
@@ -123,6 +125,56 @@ void read_delay_guard(const config::Section& s, Trial& t) {
                           "safe_state");
 }
 
+// `network.profile` and `network.wan`: a site behind NAT, reached through one forwarded TCP
+// port (transport.hpp WanSettings; README "Trials between two sites"). What a backend cannot
+// run is refused here, at the key (transport/dds/wan_profile.hpp says what each can do).
+void read_wan(const config::Section& n, transport::NetworkSettings& ns) {
+  const std::string profile = n.choice_or(
+      "profile", ns.profile == transport::NetworkProfile::Wan ? "wan" : "lan", {"lan", "wan"},
+      {"lan: UDP unicast between the listed addresses (one network); wan: sites behind NAT, one forwarded TCP port "
+       "each, discovery through a discovery server (network.wan; Fast DDS only)"});
+  ns.profile = profile == "wan" ? transport::NetworkProfile::Wan : transport::NetworkProfile::Lan;
+  const auto w = n.optional_section("wan", {"this site behind NAT (profile wan): its public address and forwarded port"});
+  if (w) {
+    transport::WanSettings& ws = ns.wan;
+    ws.public_address = w->text_or("public_address", ws.public_address,
+                                   {"the site's public address (its NAT's outside address, dotted IPv4), announced to "
+                                    "the other sites"});
+    std::uint32_t a = 0;
+    if (w->has("public_address") && !transport::dds::parse_ipv4(ws.public_address, a))
+      w->fail("public_address", "expected a dotted IPv4 address, got \"" + config::excerpt(ws.public_address) + "\"");
+    ws.listen_port = static_cast<std::uint32_t>(w->integer_or(
+        "listen_port", ws.listen_port,
+        {"", 1, 65535, false, "the TCP port the site's NAT forwards to this node process (it listens there)"}));
+    ws.serve_discovery = w->boolean_or("serve_discovery", ws.serve_discovery,
+                                       {"this node process runs the trial's discovery server on listen_port (one site)"});
+    if (const auto d = w->optional_section("discovery_server",
+                                           {"the discovery server as this site reaches it (the other site's public "
+                                            "address and forwarded port)"})) {
+      ws.server_address = d->text("address", {"the server's address as seen from this site (dotted IPv4)"});
+      if (!transport::dds::parse_ipv4(ws.server_address, a))
+        d->fail("address", "expected a dotted IPv4 address, got \"" + config::excerpt(ws.server_address) + "\"");
+      ws.server_port = static_cast<std::uint32_t>(
+          d->integer("port", {"", 1, 65535, false, "the server's TCP port as seen from this site (forwarded)"}));
+    }
+  }
+  if (ns.profile != transport::NetworkProfile::Wan) {
+    if (w) n.fail("wan", "expected no network.wan with profile lan (set network.profile: wan)");
+    return;
+  }
+}
+
+/// After the node overrides: a `profile: wan` node's settings must be runnable (its section
+/// `ns`, the node's or else the trial's `network:`).
+void check_wan_settings(const config::Section& at, const transport::NetworkSettings& s) {
+  if (s.backend == "inprocess") return;  // csc-sim: no network
+  const auto problem = transport::dds::check_wan(s);
+  if (!problem) return;
+  if (!problem->in_wan) at.fail(problem->key, problem->message);
+  if (const auto w = at.optional_section("wan")) w->fail(problem->key, problem->message);
+  at.fail("wan", "network.wan." + problem->key + ": " + problem->message);
+}
+
 // `network:` at the top, and again under a node to override it for that node (a node on
 // another host lists its own interfaces and peers; nodes of one trial may use different DDS
 // implementations, which interoperate on the same topics). Unset keys keep `base`.
@@ -146,6 +198,7 @@ transport::NetworkSettings read_network(const config::Section& n, const transpor
                                     std::to_string(rx_kb));
   ns.receive_buffer_bytes = static_cast<std::uint32_t>(rx_kb) * 1024u;
   if (ns.interfaces.empty()) n.fail("interfaces", "expected at least one address");
+  read_wan(n, ns);
   return ns;
 }
 
@@ -302,6 +355,22 @@ void assign_process(Trial& t, TrialNode& n, const config::Section& ns, bool per_
   t.processes.push_back(ProcessGroup{n.process, n.host, {n.name}});
 }
 
+/// Profile wan: a site's NAT forwards one port to one process, so two processes of one host
+/// cannot listen on the same port (runtime.processes: per_host puts a host's nodes in one).
+void check_one_listener_per_port(Trial& t, const TrialNode& n, const config::Section& ns) {
+  if (n.network.profile != transport::NetworkProfile::Wan || n.network.backend == "inprocess") return;
+  for (const auto& g : t.processes) {
+    if (g.name == n.process || g.host != n.host) continue;
+    const TrialNode* other = t.node(g.nodes.front());
+    if (other && other->network.profile == transport::NetworkProfile::Wan &&
+        other->network.wan.listen_port == n.network.wan.listen_port)
+      ns.fail(ns.has("process") ? "process" : "host",
+              "profile wan: node " + other->name + " (process '" + g.name + "') already listens on port " +
+                  std::to_string(n.network.wan.listen_port) + " of host \"" + n.host +
+                  "\"; one forwarded port serves one process: set runtime.processes: per_host, or another listen_port");
+  }
+}
+
 }  // namespace
 
 transport::NetworkSettings Trial::network_for(const std::string& participant) const {
@@ -414,6 +483,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
 
   // network:, runtime:, output:
   SecuritySource security_source;
+  std::optional<config::Section> top_network;  // where a node without its own network: is refused
   {
     transport::NetworkSettings base;  // NetworkSettings' defaults: Fast DDS, domain 0, loopback only
     base.partition = "csc-" + t->id;
@@ -421,6 +491,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     if (auto n = top.optional_section("network", {"DDS settings of every node"})) {
       t->network = read_network(*n, base);
       read_security(*n, t->network.security, security_source.trial, t->schema);
+      top_network = n;
     } else {
       t->network = base;
     }
@@ -476,8 +547,10 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     if (auto nn = ns.optional_section("network", {"this node's DDS settings (override the trial's network:)"})) {
       n.network = read_network(*nn, t->network);
       read_security(*nn, n.network.security, node_security.node, t->schema);
+      check_wan_settings(*nn, n.network);
     } else {
       n.network = t->network;
+      if (top_network) check_wan_settings(*top_network, n.network);
     }
     resolve_security(n.network.security, n.name, t->path, node_security);
     n.host = ns.text_or("host", "", {"machine this node runs on (csc-launch --host starts only that host's nodes)"});
@@ -485,6 +558,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     n.process = ns.text_or("process", "", {"process to run in with the other nodes naming it (one DDS participant)"});
     if (!n.process.empty()) check_identifier(ns, "process", n.process);
     assign_process(*t, n, ns, processes_per_host);
+    check_one_listener_per_port(*t, n, ns);
     if (auto b = ns.optional_section("inject_busy", {"fault injection: extra computation in every tick of a time window"})) {
       n.inject_busy.from_s = b->number_or("from_s", 0, {"s", 0, 1e6, false, "start of the window, trial time"});
       n.inject_busy.for_s = b->number_or("for_s", 1e6, {"s", 0, 1e6, false, "length of the window"});

@@ -195,8 +195,33 @@ inline void check_security_files(const SecuritySettings& s) {
   }
 }
 
+/// How a participant reaches its peers (`network.profile`).
+enum class NetworkProfile : std::uint8_t {
+  Lan,  ///< UDP unicast between listed addresses (one network, no NAT): the default
+  Wan,  ///< sites behind NAT, each reached through one forwarded TCP port (network.wan)
+};
+
+/// `network.wan`: one site of a trial across sites (Fast DDS only; transport/dds/wan_profile.hpp).
+/// Each site's NAT forwards one TCP port to the one process of the site's nodes, which listens
+/// on it and announces the site's public address; every participant talks TCPv4 (through NAT
+/// a connection opened from inside carries traffic both ways, which UDP through a NAT does
+/// not). Discovery goes through one discovery server: the node process of the site with
+/// `serve_discovery` runs it on its listening port; every other participant is its client.
+/// csc-launch and csc-estop are clients that open their connections from inside (their own
+/// listening port is not forwarded).
+struct WanSettings {
+  std::string public_address;           ///< the site's public (NAT) address, dotted IPv4
+  std::uint32_t listen_port = 0;        ///< the TCP port the site's NAT forwards to this participant
+  bool serve_discovery = false;         ///< this participant is the discovery server (on listen_port)
+  std::string server_address;           ///< the discovery server, as this site reaches it (dotted IPv4)
+  std::uint32_t server_port = 0;        ///< its port
+  bool operator==(const WanSettings&) const = default;
+};
+
 /// Network settings of one node (the `network:` section of a trial file).
 struct NetworkSettings {
+  NetworkProfile profile = NetworkProfile::Lan;
+  WanSettings wan;                           ///< profile Wan only
   std::string backend = "fastdds";           ///< "fastdds" or "cyclonedds" ("inprocess": csc-sim)
   int domain = 0;                            ///< DDS domain id
   std::string partition;                     ///< DDS partition (one per trial)

@@ -7,6 +7,7 @@
 #include <regex>
 
 #include "runtime/trial.hpp"
+#include "transport/dds/wan_profile.hpp"
 #include "support/process.hpp"
 #include "support/reference.hpp"
 
@@ -215,4 +216,55 @@ TEST(TrialConfig, TheDelayCheckIsOnByDefaultAndOffOnlyWhenSaid) {
   } catch (const config::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("network.receive_buffer_kb"), std::string::npos) << e.what();
   }
+}
+
+// network.profile: wan (config/ch6_two_sites.yaml): each site's settings, one process per site,
+// the discovery server at site a; what cannot run is refused at its key.
+TEST(TrialConfig, WanProfileReadsEachSiteAndRefusesWhatCannotRun) {
+  const std::string f = test::source_path("config/ch6_two_sites.yaml");
+  const auto t = runtime::load_trial(f, {});
+  const auto& m = t->node("master")->network;
+  const auto& s = t->node("slave")->network;
+  EXPECT_EQ(m.profile, transport::NetworkProfile::Wan);
+  EXPECT_EQ(m.wan.public_address, "198.51.100.10");
+  EXPECT_EQ(m.wan.listen_port, 7410u);
+  EXPECT_TRUE(m.wan.serve_discovery);
+  EXPECT_EQ(t->node("operator")->network.wan, m.wan);
+  EXPECT_FALSE(s.wan.serve_discovery);
+  EXPECT_EQ(s.wan.server_address, "198.51.100.10");
+  EXPECT_EQ(s.wan.server_port, 7410u);
+  ASSERT_EQ(t->processes.size(), 2u);  // one per site: one forwarded port each
+  EXPECT_EQ(t->processes[0].nodes, (std::vector<std::string>{"operator", "master"}));
+
+  // The launcher at the serving site reaches the server on its LAN address; the other site's
+  // launcher as configured; both listen on a port of their own, not the forwarded one.
+  const auto la = transport::dds::wan_client_settings(m, 40001);
+  EXPECT_FALSE(la.wan.serve_discovery);
+  EXPECT_EQ(la.wan.server_address, "192.168.10.20");
+  EXPECT_EQ(la.wan.server_port, 7410u);
+  EXPECT_EQ(la.wan.listen_port, 40001u);
+  const auto lb = transport::dds::wan_client_settings(s, 40002);
+  EXPECT_EQ(lb.wan.server_address, "198.51.100.10");
+  EXPECT_EQ(lb.wan.listen_port, 40002u);
+
+  const auto refused = [&](const std::vector<std::string>& sets, const std::string& key, const std::string& message) {
+    try {
+      runtime::load_trial(f, sets);
+      ADD_FAILURE() << "accepted: " << sets.front();
+    } catch (const config::ConfigError& e) {
+      EXPECT_EQ(e.key(), key) << e.what();
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  };
+  refused({"nodes.slave.network.backend=cyclonedds"}, "nodes.slave.network.backend", "profile wan runs on fastdds only");
+  refused({"runtime.processes=per_node"}, "nodes.master.host", "already listens on port 7410");
+  refused({"nodes.slave.network.wan.serve_discovery=true"}, "nodes.slave.network.wan.discovery_server",
+          "expected no discovery_server on the site that serves discovery");
+  refused({"nodes.slave.network.wan.public_address=lab-b"}, "nodes.slave.network.wan.public_address",
+          "expected a dotted IPv4 address");
+  refused({"nodes.slave.network.wan.discovery_server.port=0"}, "nodes.slave.network.wan.discovery_server.port", "");
+  refused({"nodes.slave.network.peers=[10.1.1.1]"}, "nodes.slave.network.peers", "expected no peers with profile wan");
+  // csc-sim runs the same file without a network.
+  EXPECT_NO_THROW(runtime::load_trial(f, {"network.backend=inprocess", "nodes.operator.network.backend=inprocess",
+                                          "nodes.master.network.backend=inprocess", "nodes.slave.network.backend=inprocess"}));
 }

@@ -16,6 +16,7 @@
 #include <utility>
 
 #include "transport/dds/network_checks.hpp"
+#include "transport/dds/wan_profile.hpp"
 
 namespace csc::transport::cyclonedds_detail {
 
@@ -45,6 +46,12 @@ void base_endpoint(dds_qos_t* q, dds_reliability_kind_t reliability, std::int32_
 
 void validate(const NetworkSettings& s) {
   dds::validate_network(s, "cyclonedds");
+  if (s.profile == NetworkProfile::Wan) {
+    NetworkSettings as_cyclone = s;
+    as_cyclone.backend = "cyclonedds";
+    const auto problem = dds::check_wan(as_cyclone);
+    throw std::invalid_argument("network." + (problem ? problem->key + ": " + problem->message : std::string("profile: wan")));
+  }
   if (s.shared_memory)
     throw std::invalid_argument(
         "network.shared_memory is the Fast DDS shared-memory transport: the cyclonedds backend "

@@ -15,6 +15,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include <fastdds/rtps/attributes/ServerAttributes.h>
+#include <fastdds/rtps/transport/TCPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPFinder.h>
@@ -22,6 +24,7 @@
 #include <fastrtps/utils/md5.h>
 
 #include "transport/dds/network_checks.hpp"
+#include "transport/dds/wan_profile.hpp"
 
 namespace csc::transport::fastdds_detail {
 
@@ -87,9 +90,106 @@ void base_endpoint(fdds::ReliabilityQosPolicyKind reliability, std::int32_t dept
   ds.off();
 }
 
+// DDS-Security: the builtin plugins of the DDS-Security spec, set through participant
+// properties (Fast DDS reads "file://PATH" URIs). Every RTPS message is then encoded before it
+// reaches a transport (rtps_protection in the governance), the SHM transport included; data
+// sharing, which would hand samples over outside the crypto plugin, is off on every endpoint.
+void add_security_properties(const SecuritySettings& sec, fdds::DomainParticipantQos& q) {
+  auto& props = q.properties().properties();
+  auto set = [&](const char* key, const std::string& value) { props.emplace_back(key, value); };
+  set("dds.sec.auth.plugin", "builtin.PKI-DH");
+  set("dds.sec.auth.builtin.PKI-DH.identity_ca", "file://" + sec.identity_ca);
+  set("dds.sec.auth.builtin.PKI-DH.identity_certificate", "file://" + sec.certificate);
+  set("dds.sec.auth.builtin.PKI-DH.private_key", "file://" + sec.private_key);
+  set("dds.sec.access.plugin", "builtin.Access-Permissions");
+  set("dds.sec.access.builtin.Access-Permissions.permissions_ca", "file://" + sec.permissions_ca);
+  set("dds.sec.access.builtin.Access-Permissions.governance", "file://" + sec.governance);
+  set("dds.sec.access.builtin.Access-Permissions.permissions", "file://" + sec.permissions);
+  set("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+/// A TCPv4 locator: `address` (the LAN part), physical port `port`, logical port `logical`.
+rtps::Locator_t tcp_locator(const std::string& address, std::uint32_t port, std::uint32_t logical) {
+  rtps::Locator_t l;
+  l.kind = LOCATOR_KIND_TCPv4;
+  rtps::IPLocator::setIPv4(l, address);
+  rtps::IPLocator::setPhysicalPort(l, static_cast<std::uint16_t>(port));
+  rtps::IPLocator::setLogicalPort(l, static_cast<std::uint16_t>(logical));
+  return l;
+}
+
+/// Profile wan (transport/dds/wan_profile.hpp): TCPv4 only, listening on the forwarded port
+/// with the site's public address as Fast DDS's WAN address (announced in every locator, so
+/// the other site connects to the NAT, and participants of one site, whose WAN address is
+/// the same, to each other's LAN address); discovery through the discovery server.
+void wan_transport_and_discovery(const NetworkSettings& s, fdds::DomainParticipantQos& q) {
+  auto& tr = q.transport();
+  auto tcp = std::make_shared<eprosima::fastdds::rtps::TCPv4TransportDescriptor>();
+  tcp->interfaceWhiteList = s.interfaces;
+  tcp->add_listener_port(static_cast<std::uint16_t>(s.wan.listen_port));
+  tcp->set_WAN_address(s.wan.public_address);
+  // One sample per segment: Nagle's algorithm would hold a 1 kHz stream's sample until the
+  // previous one is acknowledged, a round trip of added delay on every sample.
+  tcp->enable_tcp_nodelay = true;
+  // A small send buffer: on a thin uplink a stream queues there at most kWanSendBufferBytes
+  // (the newest sample is what counts; the sender thread's ring drops older ones).
+  // Fast DDS requires the buffer to hold its largest message: 8 KiB, larger ones fragmented.
+  tcp->sendBufferSize = kWanSendBufferBytes;
+  tcp->maxMessageSize = kWanSendBufferBytes / 2;
+  tr.user_transports.push_back(tcp);
+
+  auto& b = q.wire_protocol().builtin;
+  b.initialPeersList.clear();
+  b.metatrafficUnicastLocatorList.clear();
+  q.wire_protocol().default_unicast_locator_list.clear();
+  // Explicit locators on the listening port: one logical port for discovery (the server's is
+  // its listening port, which its clients name) and one for data, on each interface.
+  const int id = q.wire_protocol().participant_id;
+  for (const auto& i : s.interfaces) {
+    rtps::Locator_t meta = tcp_locator(i, s.wan.listen_port,
+                                       s.wan.serve_discovery ? s.wan.listen_port : metatraffic_unicast_port(s.domain, id));
+    rtps::Locator_t data = tcp_locator(i, s.wan.listen_port, user_unicast_port(s.domain, id));
+    rtps::IPLocator::setWan(meta, s.wan.public_address);
+    rtps::IPLocator::setWan(data, s.wan.public_address);
+    b.metatrafficUnicastLocatorList.push_back(meta);
+    q.wire_protocol().default_unicast_locator_list.push_back(data);
+  }
+  if (s.wan.serve_discovery) {
+    b.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::SERVER;
+    q.wire_protocol().prefix = wan_server_prefix(s);
+  } else {
+    b.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+    eprosima::fastdds::rtps::RemoteServerAttributes server;
+    server.guidPrefix = wan_server_prefix(s);
+    server.metatrafficUnicastLocatorList.push_back(
+        tcp_locator(s.wan.server_address, s.wan.server_port, s.wan.server_port));
+    b.discovery_config.m_DiscoveryServers.push_back(server);
+    b.discovery_config.discoveryServer_client_syncperiod = eprosima::fastrtps::Duration_t(0, 250'000'000u);
+  }
+}
+
 }  // namespace
 
-void validate(const NetworkSettings& s) { csc::transport::dds::validate_network(s, "fastdds"); }
+rtps::GuidPrefix_t wan_server_prefix(const NetworkSettings& s) {
+  // Every participant of the trial derives the server's prefix from the domain and partition:
+  // one trial's clients never take another trial's server for theirs.
+  MD5 md5;
+  const std::string key = "csc-discovery-server/" + std::to_string(s.domain) + "/" + s.partition;
+  md5.update(reinterpret_cast<const unsigned char*>(key.data()), static_cast<unsigned int>(key.size()));
+  md5.finalize();
+  rtps::GuidPrefix_t p;
+  for (std::size_t i = 0; i < p.size; ++i) p.value[i] = md5.digest[i];
+  p.value[0] = 0x01;  // vendor id of eProsima (0x01 0x0f), as Fast DDS's own prefixes
+  p.value[1] = 0x0f;
+  return p;
+}
+
+void validate(const NetworkSettings& s) {
+  csc::transport::dds::validate_network(s, "fastdds");
+  if (const auto problem = csc::transport::dds::check_wan(s))
+    throw std::invalid_argument("network." + std::string(problem->in_wan ? "wan." : "") + problem->key + ": " +
+                                problem->message);
+}
 
 fdds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::string& name,
                                           int participant_id) {
@@ -99,6 +199,21 @@ fdds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::
   auto& tr = q.transport();
   tr.use_builtin_transports = false;
   tr.user_transports.clear();
+  if (s.profile == NetworkProfile::Wan) {
+    auto& wp = q.wire_protocol();
+    wp.participant_id = participant_id;
+    auto& b = wp.builtin;
+    b.discovery_config.use_SIMPLE_EndpointDiscoveryProtocol = true;
+    b.avoid_builtin_multicast = true;
+    b.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(kLeaseDurationS, 0);
+    b.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(
+        0, static_cast<std::uint32_t>(kAnnouncementPeriodMs) * 1'000'000u);
+    b.metatrafficMulticastLocatorList.clear();
+    wp.default_multicast_locator_list.clear();
+    wan_transport_and_discovery(s, q);
+    if (s.security.enabled()) add_security_properties(s.security, q);
+    return q;
+  }
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = s.interfaces;
   // Fast DDS requires each buffer to hold its largest message (maxMessageSize, 65500 bytes).
@@ -134,23 +249,7 @@ fdds::DomainParticipantQos participant_qos(const NetworkSettings& s, const std::
     wp.default_unicast_locator_list.push_back(shm_locator());
   }
 
-  // DDS-Security: the builtin plugins of the DDS-Security spec, set through participant
-  // properties (Fast DDS reads "file://PATH" URIs). Every RTPS message is then encoded before it
-  // reaches a transport (rtps_protection in the governance), the SHM transport included; data
-  // sharing, which would hand samples over outside the crypto plugin, is off on every endpoint.
-  if (s.security.enabled()) {
-    auto& props = q.properties().properties();
-    auto set = [&](const char* key, const std::string& value) { props.emplace_back(key, value); };
-    set("dds.sec.auth.plugin", "builtin.PKI-DH");
-    set("dds.sec.auth.builtin.PKI-DH.identity_ca", "file://" + s.security.identity_ca);
-    set("dds.sec.auth.builtin.PKI-DH.identity_certificate", "file://" + s.security.certificate);
-    set("dds.sec.auth.builtin.PKI-DH.private_key", "file://" + s.security.private_key);
-    set("dds.sec.access.plugin", "builtin.Access-Permissions");
-    set("dds.sec.access.builtin.Access-Permissions.permissions_ca", "file://" + s.security.permissions_ca);
-    set("dds.sec.access.builtin.Access-Permissions.governance", "file://" + s.security.governance);
-    set("dds.sec.access.builtin.Access-Permissions.permissions", "file://" + s.security.permissions);
-    set("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
-  }
+  if (s.security.enabled()) add_security_properties(s.security, q);
 
   std::vector<std::string> peer_addresses = s.interfaces;
   for (const auto& p : s.peers)

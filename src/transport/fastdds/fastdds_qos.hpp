@@ -36,11 +36,20 @@ inline constexpr int kParticipantIdRange = dds::kParticipantRange;
 inline std::uint32_t metatraffic_unicast_port(int domain, int id) { return dds::discovery_unicast_port(domain, id); }
 inline std::uint32_t user_unicast_port(int domain, int id) { return dds::data_unicast_port(domain, id); }
 
+/// Profile wan: the TCP send buffer of every connection. A thin uplink then queues at most this
+/// much (16 KiB: 130 ms at 1 Mbit/s) before the sender thread's ring drops older samples.
+inline constexpr std::uint32_t kWanSendBufferBytes = 16 * 1024;
+
+/// Profile wan: the GUID prefix of the trial's discovery server, the same in every participant
+/// of the trial (from the domain and partition).
+eprosima::fastrtps::rtps::GuidPrefix_t wan_server_prefix(const NetworkSettings& s);
+
 /// Throws std::invalid_argument with a clear message when `s` cannot be used by Fast DDS
-/// (dds::validate_network with vendor "fastdds").
+/// (dds::validate_network with vendor "fastdds", and dds::check_wan).
 void validate(const NetworkSettings& s);
 
-/// Confined participant QoS: no builtin transports, one UDPv4 transport whitelisted to
+/// Confined participant QoS (profile wan: transport/dds/wan_profile.hpp, TCPv4 on the
+/// forwarded port and a discovery server instead of what follows): no builtin transports, one UDPv4 transport whitelisted to
 /// `s.interfaces` (plus SHM if `s.shared_memory`), unicast metatraffic and user locators on
 /// those addresses only, no multicast locator, discovery through unicast initial peers
 /// (interfaces ∪ peers) × participant ids 0..kParticipantIdRange-1.

@@ -34,6 +34,7 @@
 #include "csc_msgsPubSubTypes.h"
 #include "transport/clock.hpp"
 #include "transport/dds/network_checks.hpp"
+#include "transport/dds/wan_profile.hpp"
 #include "transport/fastdds/fastdds_qos.hpp"
 #include "transport/fastdds/keyed_type.hpp"
 #include "transport/fastdds/wire_decode.hpp"
@@ -292,6 +293,13 @@ FastDdsParticipant::FastDdsParticipant(const NetworkSettings& s, const std::stri
         "fastdds: ROS_DISCOVERY_SERVER is set: Fast DDS would turn the participant into a discovery-server client "
         "instead of the confined unicast discovery; unset it");
   set_intraprocess(false, /*explicit_choice=*/false);
+  if (settings_.profile == NetworkProfile::Wan)
+    for (const auto& i : settings_.interfaces) {
+      std::uint32_t a = 0;
+      if (dds::parse_ipv4(i, a) && !dds::tcp_port_free(a, settings_.wan.listen_port))
+        throw std::runtime_error("fastdds: network.wan.listen_port " + std::to_string(settings_.wan.listen_port) +
+                                 " on " + i + " is in use (another participant of this site listens there)");
+    }
   participant_id_ = acquire_participant_id(settings_.domain, settings_.interfaces);
   try {
     auto* factory = fdds::DomainParticipantFactory::get_instance();
