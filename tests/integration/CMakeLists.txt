@@ -74,3 +74,11 @@ csc_test_pch(test_local_user)
 add_dependencies(test_local_user csc-launch csc-master csc-slave csc-operator csc-sim csc-tune)
 gtest_discover_tests(test_local_user DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
+
+# Trials across two sites: the WAN test bed (namespaces, NAT, loss, a thin uplink) and a trial
+# over it with the WAN profile.
+add_executable(test_wan_testbed test_wan_testbed.cpp)
+target_link_libraries(test_wan_testbed PRIVATE csc_test_deps)
+csc_test_pch(test_wan_testbed)
+gtest_discover_tests(test_wan_testbed DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 120)

@@ -17,6 +17,7 @@
 
 #include "runtime/recording.hpp"
 #include "support/dds_trial.hpp"
+#include "support/follows_sim.hpp"
 #include "support/process.hpp"
 #include "support/reference.hpp"
 
@@ -31,22 +32,8 @@ constexpr int kHostBClockAhead_s = 3600;  ///< host B's CLOCK_MONOTONIC minus ho
 
 std::string exe(const std::string& name) { return test::binary_path("nodes/" + name); }
 
-/// The slave's x_s1 over DDS within 3 % of its range (+1e-4) of csc-sim's on the same file (the
-/// runs differ only by when samples become visible, < 1 ms of a period); the range must be
-/// non-trivial, or the comparison would be vacuous.
 void expect_slave_follows_sim(const std::string& dds_csv, const std::string& sim_csv, const char* what) {
-  const auto dds = runtime::read_recording(dds_csv);
-  const auto off = runtime::read_recording(sim_csv);
-  double lo = 1e300, hi = -1e300, worst = 0;
-  for (double t = 0.0; t <= kDuration_s - 0.1; t += 0.005) {
-    const double v = off.at("x_s1", t);
-    lo = std::min(lo, v), hi = std::max(hi, v);
-    worst = std::max(worst, std::abs(dds.at("x_s1", t) - v));
-  }
-  std::printf("%s: x_s1 largest deviation from csc-sim %.3g (%.2f %% of its range %.3g)\n", what, worst, 100 * worst / (hi - lo),
-              hi - lo);
-  EXPECT_GT(hi - lo, 1e-3);
-  EXPECT_LE(worst, 0.03 * (hi - lo) + 1e-4);
+  test::expect_slave_follows_sim(dds_csv, sim_csv, kDuration_s, what);
 }
 
 /// Runs a command to completion (bounded); its exit code.
