@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "config/value.hpp"
+#include "dashboard/report_html.hpp"
 #include "runtime/child_process.hpp"
 #include "runtime/node_process.hpp"
 #include "runtime/trial.hpp"
@@ -46,6 +47,18 @@ inline std::unique_ptr<runtime::Trial> load_or_report(const TrialArgs& a, const 
     std::fprintf(stderr, "error: %s: %s\n", a.trial.c_str(), e.what());
   }
   return nullptr;
+}
+
+/// Writes report.html beside the recordings in `dir` and names it; a report that cannot be
+/// written is a warning, not an error of the run.
+inline void write_report(const runtime::Trial& trial, const std::string& dir, const char* tool,
+                         const nlohmann::json& extra = nullptr) {
+  try {
+    const std::string path = dashboard::write_report_html(trial, dir, tool, extra);
+    std::printf("report: %s\n", path.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "warning: report.html not written: %s\n", e.what());
+  }
 }
 
 /// Runs a plot script (scripts/plot, scripts/plot_compare) as a child process with an argument

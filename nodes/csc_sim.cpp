@@ -17,6 +17,8 @@ int main(int argc, char** argv) {
   app.add_option("--output", output, "directory for recordings (default: <output.dir>/sim)");
   app.add_option("--duration", duration, "simulated time, s (default: trial.duration_s)")->check(CLI::Range(0.0, 1e6));
   app.add_flag("!--no-plot", plot, "do not write the PNG of the run (scripts/plot)");
+  bool report = true;
+  app.add_flag("!--no-report", report, "do not write report.html beside the recordings");
   std::string json_path;
   app.add_option("--json", json_path,
                  "also write the summary as JSON to this file: exit code, periods, faults, every node's final values");
@@ -42,6 +44,7 @@ int main(int argc, char** argv) {
     for (const auto& r : res.redesigns) std::printf("%s\n", r.c_str());
     for (const auto& f : res.faults) std::printf("safe state: %s\n", f.c_str());
     if (plot) csc::cli::run_plot_script({CSC_PLOT_SCRIPT, "--", csc::runtime::path_argument(output)});
+    if (report) csc::cli::write_report(*trial, output, "csc-sim");
     const int code = res.faults.empty() ? 0 : csc::runtime::kExitSafeStop;
     if (!json_path.empty()) {
       auto j = csc::runtime::trial_summary_json(*trial, output, 1.0);

@@ -67,6 +67,8 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "simulated time of both runs, s (default: the CSC trial's duration_s)")
       ->check(CLI::Range(0.0, 1e6));
   app.add_flag("!--no-plot", plot, "do not write compare.png (scripts/plot_compare)");
+  bool report = true;
+  app.add_flag("!--no-report", report, "do not write report.html beside each run's recordings");
   app.set_version_flag("--version", std::string("csc-teleop ") + kVersion);
   try {
     app.parse(argc, argv);
@@ -193,6 +195,14 @@ int main(int argc, char** argv) {
       std::printf("baseline / csc = %.4g (%s has the lower ITAE)\n", runs[1].itae.total() / runs[0].itae.total(),
                   runs[0].itae.total() <= runs[1].itae.total() ? "csc" : "baseline");
     std::printf("wrote %s/compare.csv, %s/compare.yaml\n", output.c_str(), output.c_str());
+    if (report)
+      for (const auto& r : runs)
+        csc::cli::write_report(*r.trial, r.dir, "csc-compare",
+                               {{"run", r.label},
+                                {"criterion", "ITAE = integral of t (|x_m1 - x_s1| + |F_m - F_e|) dt (Eq 6.51/9.30)"},
+                                {"itae_position", r.itae.position},
+                                {"itae_force", r.itae.force},
+                                {"itae", r.itae.total()}});
     std::fflush(stdout);
     if (plot) {
       char legend[2][200];

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "cli_common.hpp"
+#include "runtime/offline_sim.hpp"
 #include "runtime/tune_files.hpp"
 #include "runtime/tuning.hpp"
 
@@ -32,6 +33,28 @@ std::string values_text(const csc::runtime::TuneResult& r, const std::vector<dou
 }
 
 }  // namespace
+
+// The tuned trial run once, its recordings and report.html in <tuned>_run/ beside the tuned file:
+// what the tuned gains do, for whoever reads the result.
+void report_tuned_run(const std::string& tuned_path, const csc::runtime::TuneResult& res) {
+  using namespace csc;
+  try {
+    auto tuned = runtime::load_trial(tuned_path, {});
+    const std::filesystem::path p(tuned_path);
+    const std::string dir = (p.parent_path() / (p.stem().string() + "_run")).string();
+    std::filesystem::remove_all(dir);
+    runtime::simulate(*tuned, {dir, -1, 0});
+    cli::write_report(*tuned, dir, "csc-tune",
+                      {{"tuned_trial", tuned_path},
+                       {"algorithm", res.algorithm},
+                       {"evaluations", res.evaluations},
+                       {"stop_reason", res.stop_reason},
+                       {"itae_before", res.before.objective},
+                       {"itae_tuned", res.best.objective}});
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "warning: the tuned trial's report was not written: %s\n", e.what());
+  }
+}
 
 int main(int argc, char** argv) {
   using namespace csc;
@@ -61,6 +84,8 @@ int main(int argc, char** argv) {
   app.add_option("--output", output, "tuned trial file (default: <output.dir>/tuned.yaml)");
   app.add_option("--report", report, "report file (default: the tuned file's name with .report.yaml)");
   app.add_flag("--quiet", quiet, "no line per evaluation");
+  bool with_report = true;
+  app.add_flag("!--no-report", with_report, "do not run the tuned trial once for its report.html");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -118,5 +143,7 @@ int main(int argc, char** argv) {
   std::printf("start: %s\ntuned: %s\n", values_text(res, res.before.values).c_str(), values_text(res, res.best.values).c_str());
   std::printf("ITAE %.6g -> %.6g in %d evaluations (%s; %s)\nwrote %s and %s\n", res.before.objective, res.best.objective,
               res.evaluations, res.algorithm.c_str(), res.stop_reason.c_str(), output.c_str(), report.c_str());
+  std::fflush(stdout);
+  if (with_report) report_tuned_run(output, res);
   return 0;
 }

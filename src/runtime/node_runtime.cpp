@@ -66,16 +66,20 @@ NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw
 }
 
 std::vector<std::string> NodeRuntime::record_columns() const {
+  return record_columns(spec_, device_.info().dof, *law_);
+}
+
+std::vector<std::string> NodeRuntime::record_columns(const NodeSpec& spec, int dof, const control::NodeLaw& law) {
   std::vector<std::string> c{"t_s", "period_error_us", "compute_us", "safety_gain"};
   // The command written to the device (after the safety layer), per joint: what the law's
   // own column would be without ramps, scaling and limits.
-  for (int j = 0; j < device_.info().dof; ++j) c.push_back("command_" + std::to_string(j + 1));
-  for (const auto& in : inputs_) {
-    c.push_back(in.spec.name + "_delay_ms");
-    c.push_back(in.spec.name + "_latency_ms");
-    c.push_back(in.spec.name + "_rtt_ms");
+  for (int j = 0; j < dof; ++j) c.push_back("command_" + std::to_string(j + 1));
+  for (const auto& in : spec.inputs) {
+    c.push_back(in.name + "_delay_ms");
+    c.push_back(in.name + "_latency_ms");
+    c.push_back(in.name + "_rtt_ms");
   }
-  for (const auto& l : law_->record_columns()) c.push_back(l);
+  for (const auto& l : law.record_columns()) c.push_back(l);
   return c;
 }
 
@@ -450,21 +454,12 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     send(out, s, faults_on);
   }
 
-  if (recorder_) {
+  const bool monitor_due = monitor_ && ++monitor_countdown_ >= monitor_every_;
+  if (recorder_ || monitor_due) {
     Recorder::Row row;
-    std::size_t c = 0;
-    row[c++] = step_.t_s;
-    row[c++] = static_cast<double>(period_error_ns) * 1e-3;
-    row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
-    row[c++] = gain_;
-    for (int j = 0; j < dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
-    for (const auto& in : inputs_) {
-      const bool have = in.line->current() != nullptr;
-      row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");
-      row[c++] = in.counters.received ? static_cast<double>(in.last_latency_ns) * 1e-6 : std::nan("");
-      row[c++] = in.rtt.count() ? static_cast<double>(in.last_rtt_ns) * 1e-6 : std::nan("");
-    }
-    for (int k = 0; k < law_columns_; ++k) row[c++] = step_.record[static_cast<std::size_t>(k)];
+    const std::size_t columns = fill_record_row(row, period_error_ns, last_compute_ns, cmd.data(), dof);
+    if (monitor_due) publish_monitor(row, columns, now_ns);
+    if (!recorder_) return;
     if (lossless_) {
       try {
         recorder_->push_wait(row);
@@ -474,6 +469,39 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
       recorder_->push(row);
     }
   }
+}
+
+std::size_t NodeRuntime::fill_record_row(Recorder::Row& row, std::int64_t period_error_ns,
+                                         std::int64_t last_compute_ns, const double* cmd, int dof) const noexcept {
+  std::size_t c = 0;
+  row[c++] = step_.t_s;
+  row[c++] = static_cast<double>(period_error_ns) * 1e-3;
+  row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
+  row[c++] = gain_;
+  for (int j = 0; j < dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[j];
+  for (const auto& in : inputs_) {
+    const bool have = in.line->current() != nullptr;
+    row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");
+    row[c++] = in.counters.received ? static_cast<double>(in.last_latency_ns) * 1e-6 : std::nan("");
+    row[c++] = in.rtt.count() ? static_cast<double>(in.last_rtt_ns) * 1e-6 : std::nan("");
+  }
+  for (int k = 0; k < law_columns_; ++k) row[c++] = step_.record[static_cast<std::size_t>(k)];
+  return c;
+}
+
+void NodeRuntime::publish_monitor(const Recorder::Row& row, std::size_t columns, std::int64_t now_ns) noexcept {
+  static_assert(Recorder::kMaxColumns <= transport::kMaxMonitorValues, "a recording row must fit a monitor row");
+  monitor_countdown_ = 0;
+  transport::MonitorRow m;
+  m.seq = monitor_seq_++;
+  m.stamp_ns = now_ns;
+  m.trial_time_s = step_.t_s;
+  const Fault f = fault_.load(std::memory_order_relaxed);
+  m.state = f == Fault::None ? transport::NodeState::Running : transport::NodeState::SafeStop;
+  m.fault = static_cast<std::uint8_t>(f);
+  m.n = static_cast<std::uint16_t>(columns);
+  std::copy(row.begin(), row.begin() + static_cast<std::ptrdiff_t>(columns), m.v);
+  monitor_->publish(m);
 }
 
 void NodeRuntime::stop() noexcept {

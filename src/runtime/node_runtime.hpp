@@ -180,11 +180,20 @@ class NodeRuntime {
 
   /// Column names of this node's recording (runtime columns then the law's).
   std::vector<std::string> record_columns() const;
+  /// The same for a node not running here (a viewer of its monitoring stream).
+  static std::vector<std::string> record_columns(const NodeSpec& spec, int dof, const control::NodeLaw& law);
   /// Rows go to `rec` from now on (nullptr: no recording). `lossless` waits for room when
   /// the recorder is behind (csc-sim only: the real-time loop drops and counts instead).
   void attach_recorder(Recorder* rec, bool lossless = false) noexcept {
     recorder_ = rec;
     lossless_ = lossless;
+  }
+  /// Every `every_ticks`-th period's recording row (the columns of record_columns()) also goes
+  /// to `mon` (nullptr: none), for live views; its publish never blocks, locks or allocates.
+  void attach_monitor(transport::MonitorPublisher* mon, int every_ticks) noexcept {
+    monitor_ = mon;
+    monitor_every_ = every_ticks < 1 ? 1 : every_ticks;
+    monitor_countdown_ = 0;
   }
 
   /// Trial start at `t0_ns` (node clock): resets delay lines, starts the device.
@@ -314,6 +323,11 @@ class NodeRuntime {
   };
   /// Sends `s` through `out`, applying the send faults when `faulty` (see SendFaults).
   void send(Output& out, const transport::Sample& s, bool faulty) noexcept;
+  /// This period's recording row (record_columns()); returns the columns used.
+  std::size_t fill_record_row(Recorder::Row& row, std::int64_t period_error_ns, std::int64_t last_compute_ns,
+                              const double* cmd, int dof) const noexcept;
+  /// Hands every monitor_every_-th row to the monitoring stream.
+  void publish_monitor(const Recorder::Row& row, std::size_t columns, std::int64_t now_ns) noexcept;
   void drain(Input& in, std::int64_t now_ns) noexcept;
   void enter_fault(Fault f, int input) noexcept;
   /// Delay guard, warn only: input `i` is out of the band at `now_ns` with `delay_s`.
@@ -339,6 +353,9 @@ class NodeRuntime {
   std::vector<Output> outputs_;
   Recorder* recorder_ = nullptr;
   bool lossless_ = false;
+  transport::MonitorPublisher* monitor_ = nullptr;
+  int monitor_every_ = 1, monitor_countdown_ = 0;
+  std::uint64_t monitor_seq_ = 0;
   control::LawStep step_{};
   device::DeviceState state_{};
   std::int64_t t0_ns_ = 0;

@@ -57,12 +57,15 @@ NodeSession::NodeSession(Trial& trial, TrialNode& node, transport::Transport& tr
         reporter_.step(estop_.stopped());
       }) {
   rt_.attach_recorder(&rec_);
+  if (trial.monitor_every > 0) monitor_ = transport.make_monitor_publisher(node.name, trial.fingerprint);
+  if (monitor_) rt_.attach_monitor(monitor_.get(), trial.monitor_every);
   control_->on_status([this](const transport::NodeStatus& s, std::int64_t at) { peers_.on_status(s, at); });
   control_->on_command([this](const transport::TrialCommand& c, std::int64_t at) { commands_.on_command(c, at); });
 }
 
 NodeSession::~NodeSession() {
   status_.stop();
+  rt_.attach_monitor(nullptr, 1);  // the loop has ended: nothing publishes to it any more
   control_.reset();  // no handler runs after this: the parts they call may go
 }
 

@@ -85,6 +85,8 @@ class NodeSession {
   const std::atomic<int>& interrupted_;
   NodeRuntime rt_;
   Recorder rec_;
+  /// Decimated recording rows for live views (nullptr: monitor.rate_hz 0, or no transport for it).
+  std::unique_ptr<transport::MonitorPublisher> monitor_;
   RealtimeReport rr_;
   NodeMessage message_;
   NodeLifecycle lifecycle_;

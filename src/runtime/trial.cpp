@@ -1,5 +1,7 @@
 #include "runtime/trial.hpp"
 
+#include <arpa/inet.h>
+
 #include <sys/stat.h>
 
 #include "config/number_text.hpp"
@@ -47,7 +49,11 @@ const std::string& Trial::coordinator() const {
 }
 
 TrialNode* Trial::node(const std::string& name) {
-  for (auto& n : nodes)
+  return const_cast<TrialNode*>(static_cast<const Trial*>(this)->node(name));
+}
+
+const TrialNode* Trial::node(const std::string& name) const {
+  for (const auto& n : nodes)
     if (n.name == name) return &n;
   return nullptr;
 }
@@ -121,6 +127,35 @@ void read_delay_guard(const config::Section& s, Trial& t) {
     g->fail("action", "architecture " + t.arch->name() +
                           " cannot re-design its gains for a measured delay (csc_bilateral from design keys can); use "
                           "safe_state");
+}
+
+/// `monitor:` (the nodes' monitoring stream) and `dashboard:` (csc-launch's live page).
+void read_monitoring(const config::Section& top, Trial& t) {
+  double rate_hz = 50;
+  if (auto m = top.optional_section("monitor", {"the nodes' decimated monitoring stream (live views)"}))
+    rate_hz = m->number_or("rate_hz", 50,
+                           {"Hz", 0, 1000, false,
+                            "recording rows each node publishes per second for live views (0: none); rounded to "
+                            "every N-th period"});
+  const double period_s = static_cast<double>(t.period_ns) * 1e-9;
+  t.monitor_every = rate_hz <= 0 ? 0 : std::max(1, static_cast<int>(std::lround(1.0 / (rate_hz * period_s))));
+  auto d = top.optional_section("dashboard", {"csc-launch's live dashboard (also --dashboard [PORT])"});
+  if (!d) return;
+  DashboardSettings& b = t.dashboard;
+  b.enabled = d->boolean_or("enabled", false, {"serve the dashboard without --dashboard"});
+  b.port = static_cast<int>(d->integer_or("port", 8080, {"", 0, 65535, false, "TCP port of the page (0: any free one)"}));
+  b.address_configured = d->has("address");
+  b.address = d->text_or("address", "127.0.0.1",
+                         {"IPv4 address the page listens on; another than 127.0.0.1 exposes the trial's signals "
+                          "and its e-stop to that network (a warning is printed)"});
+  in_addr a{};
+  if (inet_pton(AF_INET, b.address.c_str(), &a) != 1)
+    d->fail("address", "expected an IPv4 address such as 127.0.0.1, got \"" + config::excerpt(b.address) + "\"");
+  b.remote_despite_security = d->boolean_or(
+      "remote_despite_security", false,
+      {"with DDS-Security on, a non-local address is refused unless this is true as well"});
+  b.window_s = d->number_or("window_s", 10, {"s", 0.5, 600, false, "the page's scrolling window"});
+  if (rate_hz <= 0 && b.enabled) d->fail("enabled", "the dashboard needs the monitoring stream: monitor.rate_hz is 0");
 }
 
 // `network:` at the top, and again under a node to override it for that node (a node on
@@ -455,6 +490,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     t->output_dir = o->path_or("dir", "runs/" + t->id, {"directory of recordings and summaries"});
   else
     t->output_dir = "runs/" + t->id;
+  read_monitoring(top, *t);
 
   // nodes:
   const config::Section nodes = top.section("nodes", {"one map per role"});

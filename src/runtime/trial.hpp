@@ -52,6 +52,17 @@ struct ProcessGroup {
   std::vector<std::string> nodes;  ///< node names, in trial order
 };
 
+/// csc-launch's live dashboard (`dashboard:`; --dashboard [PORT] turns it on).
+struct DashboardSettings {
+  bool enabled = false;             ///< serve it without --dashboard
+  int port = 8080;                  ///< TCP port (0: any free one)
+  std::string address = "127.0.0.1";
+  bool address_configured = false;  ///< dashboard.address was given (a non-local one warns)
+  /// With DDS-Security on, a non-local address is refused unless this is also set ("told twice").
+  bool remote_despite_security = false;
+  double window_s = 10;             ///< the page's scrolling window
+};
+
 struct Trial {
   std::string path;
   std::string id;                    ///< trial.id
@@ -77,12 +88,17 @@ struct Trial {
   /// equal network settings); a node's `process:` key names its group explicitly.
   std::vector<ProcessGroup> processes;
   std::string output_dir;            ///< recordings and summaries (deployment, not fingerprinted)
+  /// Live views (deployment, not fingerprinted): nodes publish every `monitor_every`-th
+  /// recording row on the monitoring stream (0: none); see DashboardSettings.
+  int monitor_every = 0;
+  DashboardSettings dashboard;
   std::uint64_t fingerprint = 0;     ///< hash of control parameters, gains, rate, links, safety
   std::string canonical;             ///< the text hashed into the fingerprint
   config::Schema schema;             ///< every key read, for the config reference
 
   /// Node by name, or nullptr.
   TrialNode* node(const std::string& name);
+  const TrialNode* node(const std::string& name) const;
   /// Process group by name, or nullptr.
   const ProcessGroup* process(const std::string& name) const;
   /// The trial-level network settings for a participant that is no node (csc-launch's

@@ -132,6 +132,50 @@ class ControlChannel {
   virtual void on_command(std::function<void(const TrialCommand&, std::int64_t arrival_ns)> h) = 0;
 };
 
+/// Most values one monitoring sample carries (a node's recording columns).
+inline constexpr std::size_t kMaxMonitorValues = 192;
+
+/// One decimated row of a node's recorded signals, as its loop hands it over (fixed size: the
+/// loop never allocates).
+struct MonitorRow {
+  std::uint64_t seq = 0;
+  std::int64_t stamp_ns = 0;   ///< sender clock
+  double trial_time_s = 0;
+  NodeState state = NodeState::Running;
+  std::uint8_t fault = 0;      ///< runtime::Fault
+  std::uint16_t n = 0;         ///< values used
+  double v[kMaxMonitorValues] = {};
+};
+
+/// Real-time side of a node's monitoring stream (live views; see MonitorUpdate).
+class MonitorPublisher {
+ public:
+  virtual ~MonitorPublisher() = default;
+  /// Queues `row` (first `row.n` values). Never blocks, locks or allocates; false (and counted)
+  /// when the hand-off queue is full or `row.n` exceeds kMaxMonitorValues.
+  virtual bool publish(const MonitorRow& row) noexcept = 0;
+  virtual std::uint64_t dropped() const noexcept = 0;
+};
+
+/// A monitoring row as a viewer receives it (off the loop).
+struct MonitorUpdate {
+  std::string node;
+  std::uint64_t fingerprint = 0;
+  std::uint64_t seq = 0;
+  std::int64_t stamp_ns = 0;   ///< sender clock
+  double trial_time_s = 0;
+  NodeState state = NodeState::Starting;
+  std::uint8_t fault = 0;
+  std::vector<double> values;  ///< in the order of the node's recording columns
+};
+
+/// Receives every node's monitoring stream of the trial; the handler runs on a thread of the
+/// transport, one call at a time. Destroying it stops the calls.
+class MonitorSubscription {
+ public:
+  virtual ~MonitorSubscription() = default;
+};
+
 /// A factory of endpoints bound to one trial (domain, partition, interfaces).
 class Transport {
  public:
@@ -139,6 +183,18 @@ class Transport {
   virtual std::unique_ptr<Publisher> make_publisher(const TopicSpec& spec) = 0;
   virtual std::unique_ptr<Subscriber> make_subscriber(const TopicSpec& spec) = 0;
   virtual std::unique_ptr<ControlChannel> make_control_channel(const std::string& node) = 0;
+  /// The monitoring stream of node `node` (its samples carry the trial `fingerprint`); nullptr
+  /// when the transport has none (the in-process transport of csc-sim: nobody watches it live).
+  virtual std::unique_ptr<MonitorPublisher> make_monitor_publisher(const std::string& /*node*/,
+                                                                   std::uint64_t /*fingerprint*/) {
+    return nullptr;
+  }
+  /// Every node's monitoring stream, to `handler` (with the receiver's arrival time); nullptr
+  /// when the transport has none.
+  virtual std::unique_ptr<MonitorSubscription> subscribe_monitor(
+      std::function<void(const MonitorUpdate&, std::int64_t arrival_ns)> /*handler*/) {
+    return nullptr;
+  }
   /// One line for logs: backend, domain, partition, interfaces.
   virtual std::string describe() const = 0;
 };

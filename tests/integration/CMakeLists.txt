@@ -74,3 +74,10 @@ csc_test_pch(test_local_user)
 add_dependencies(test_local_user csc-launch csc-master csc-slave csc-operator csc-sim csc-tune)
 gtest_discover_tests(test_local_user DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
+
+# The live dashboard and report.html in headless Chromium (in a network namespace of its own);
+# screenshots and the runs' recordings are kept in test-output/browser.
+add_test(NAME browser.dashboard_and_report
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/browser/test_dashboard.py --bin $<TARGET_FILE_DIR:csc-launch>
+          --config ${PROJECT_SOURCE_DIR}/config --out ${PROJECT_BINARY_DIR}/test-output/browser)
+set_tests_properties(browser.dashboard_and_report PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 600)

@@ -23,3 +23,5 @@ add_dependencies(test_rt_device_plugins csc_device_omni_sim csc_device_qube_serv
 target_link_libraries(test_rt_loop_no_alloc PRIVATE csc_node)
 # The node process's parts (lifecycle, peer table, commands, coordinator, status) live in csc_node.
 target_link_libraries(test_node_lifecycle PRIVATE csc_node)
+# The dashboard and report.html (a real HTTP client against the server).
+target_link_libraries(test_dashboard PRIVATE csc_dashboard PkgConfig::CPPHTTPLIB)

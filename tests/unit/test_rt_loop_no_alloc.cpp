@@ -191,10 +191,20 @@ TEST_P(RealTimePathOverDds, LoopThreadAllocatesAndLocksNothing) {
                                     "network.partition=" + part, "safety.peer_timeout_s=5"});
   std::vector<std::unique_ptr<transport::Transport>> tr;
   std::vector<std::unique_ptr<runtime::NodeRuntime>> rts;
+  std::vector<std::unique_ptr<transport::MonitorPublisher>> monitors;
   for (auto& n : trial->nodes) {
     tr.push_back(runtime::make_network_transport(trial->network, "rtalloc-" + n.name));
     rts.push_back(std::make_unique<runtime::NodeRuntime>(n.spec, *n.device, *n.law, *tr.back()));
+    // The monitoring stream too, every 5th period (a live dashboard's rate is every 20th).
+    monitors.push_back(tr.back()->make_monitor_publisher(n.name, trial->fingerprint));
+    ASSERT_NE(monitors.back(), nullptr);
+    rts.back()->attach_monitor(monitors.back().get(), 5);
   }
+  // A viewer of the monitoring stream (as csc-launch --dashboard is), counting rows.
+  auto viewer = runtime::make_network_transport(trial->network, "rtalloc-viewer");
+  std::atomic<std::uint64_t> monitor_rows{0};
+  auto watch = viewer->subscribe_monitor(
+      [&](const transport::MonitorUpdate&, std::int64_t) { monitor_rows.fetch_add(1, std::memory_order_relaxed); });
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // discovery
   const std::int64_t t0 = runtime::monotonic_ns() + 10'000'000;
   for (auto& rt : rts) rt->start(t0);
@@ -213,9 +223,12 @@ TEST_P(RealTimePathOverDds, LoopThreadAllocatesAndLocksNothing) {
   }
   EXPECT_EQ(total.allocs, 0);
   EXPECT_EQ(total.locks, 0);
-  // Samples really crossed DDS during the counted ticks.
+  // Samples really crossed DDS during the counted ticks, and monitoring rows reached the viewer.
   EXPECT_GT(rts[2]->input_counters(0).received, 1000u);
   EXPECT_GT(rts[1]->input_counters(1).received, 1000u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_GT(monitor_rows.load(), 3u * 1500 / 5 / 2) << "rows published by the loops (3 nodes, every 5th of 1500 periods)";
+  for (auto& rt : rts) rt->attach_monitor(nullptr, 1);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, RealTimePathOverDds, ::testing::Values("fastdds", "cyclonedds"),

@@ -126,6 +126,12 @@ Qos stream_qos() {
   return q;
 }
 
+Qos monitor_qos() {
+  Qos q = new_qos();
+  base_endpoint(q.get(), DDS_RELIABILITY_BEST_EFFORT, 1, dds::kMonitorInstances);
+  return q;
+}
+
 Qos control_qos(std::int32_t depth, std::int32_t max_instances) {
   Qos q = new_qos();
   base_endpoint(q.get(), DDS_RELIABILITY_RELIABLE, depth, max_instances);

@@ -59,6 +59,8 @@ using Qos = std::unique_ptr<dds_qos_t, QosDeleter>;
 /// Streams: BEST_EFFORT, KEEP_LAST kStreamDepth per instance (kStreamInstances instances),
 /// VOLATILE, XCDR1 (what Fast DDS 2.9 speaks).
 Qos stream_qos();
+/// Monitoring: BEST_EFFORT, KEEP_LAST 1 per node, kMonitorInstances nodes, VOLATILE, XCDR1.
+Qos monitor_qos();
 /// Control: RELIABLE (max blocking 100 ms), KEEP_LAST depth per instance, VOLATILE, XCDR1.
 Qos control_qos(std::int32_t depth, std::int32_t max_instances);
 /// Publisher/subscriber QoS carrying the partition (none when empty).

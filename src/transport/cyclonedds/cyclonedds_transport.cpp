@@ -184,6 +184,8 @@ class CycloneDdsParticipant final : public dds::Participant,
   std::unique_ptr<dds::StreamReader> create_reader(const std::string& topic, StreamKind kind, const std::string& node,
                                                    dds::StreamSink& sink) override;
   std::unique_ptr<dds::ControlEndpoints> create_control(dds::ControlSink& sink) override;
+  std::unique_ptr<dds::MonitorWriter> create_monitor_writer(const std::string& node, std::uint64_t fingerprint) override;
+  std::unique_ptr<dds::MonitorReader> create_monitor_reader(dds::MonitorSink& sink) override;
   std::string describe() const override;
 
   CycloneDdsParticipantInfo info() const;
@@ -595,7 +597,106 @@ class Control final : public dds::ControlEndpoints {
   csc_msg_TrialCommand rx_command_{};
 };
 
+// ---------------------------------------------------------------------------------------------
+// Monitoring.
+
+class MonitorWriter final : public dds::MonitorWriter {
+ public:
+  MonitorWriter(std::shared_ptr<CycloneDdsParticipant> p, const std::string& node, std::uint64_t fingerprint)
+      : p_(std::move(p)) {
+    copy_bounded(m_.node, node);
+    m_.fingerprint = fingerprint;
+    bind_sequence(m_.values, values_, kMaxMonitorValues);
+    topic_ = p_->acquire_topic(dds::kMonitorTopic, &csc_msg_MonitorSample_desc);
+    writer_ = dds_create_writer(p_->publisher(), topic_, monitor_qos().get(), nullptr);
+    if (writer_ < 0) {
+      p_->release_topic(dds::kMonitorTopic);
+      fail("cannot create the monitoring writer", writer_);
+    }
+  }
+  ~MonitorWriter() override {
+    dds_delete(writer_);
+    p_->release_topic(dds::kMonitorTopic);
+  }
+  bool write(const MonitorRow& r) noexcept override {
+    m_.seq = r.seq;
+    m_.stamp_ns = r.stamp_ns;
+    m_.trial_time_s = r.trial_time_s;
+    m_.state = static_cast<std::uint8_t>(r.state);
+    m_.fault = r.fault;
+    std::copy_n(r.v, r.n, values_);
+    m_.values._length = r.n;
+    return dds_write(writer_, &m_) == DDS_RETCODE_OK;
+  }
+
+ private:
+  std::shared_ptr<CycloneDdsParticipant> p_;
+  dds_entity_t topic_ = 0, writer_ = 0;
+  csc_msg_MonitorSample m_{};
+  double values_[kMaxMonitorValues] = {};
+};
+
+class MonitorReader final : public dds::MonitorReader {
+ public:
+  MonitorReader(std::shared_ptr<CycloneDdsParticipant> p, dds::MonitorSink& sink) : p_(std::move(p)), sink_(sink) {
+    bind_sequence(m_.values, values_, kMaxMonitorValues);
+    topic_ = p_->acquire_topic(dds::kMonitorTopic, &csc_msg_MonitorSample_desc);
+    dds_listener_t* l = data_listener<MonitorReader, &MonitorReader::take_all>(this);
+    reader_ = dds_create_reader(p_->subscriber(), topic_, monitor_qos().get(), l);
+    dds_delete_listener(l);
+    if (reader_ < 0) {
+      p_->release_topic(dds::kMonitorTopic);
+      fail("cannot create the monitoring reader", reader_);
+    }
+  }
+  ~MonitorReader() override {
+    dds_delete(reader_);
+    p_->release_topic(dds::kMonitorTopic);
+  }
+
+ private:
+  void take_all(dds_entity_t rd) noexcept {
+    std::lock_guard<std::mutex> lock(mu_);  // a leaf lock: the sink only queues
+    void* data[1] = {&m_};
+    dds_sample_info_t info;
+    for (int i = 0; i < kMaxTakesPerCallback; ++i) {
+      if (dds_take(rd, data, &info, 1, 1) != 1) break;
+      const std::int64_t now = monotonic_ns();
+      if (!info.valid_data || m_.values._length > kMaxMonitorValues) continue;
+      try {
+        MonitorUpdate u;
+        u.node = from_bounded(m_.node);
+        u.fingerprint = m_.fingerprint;
+        u.seq = m_.seq;
+        u.stamp_ns = m_.stamp_ns;
+        u.trial_time_s = m_.trial_time_s;
+        u.state = m_.state <= static_cast<std::uint8_t>(NodeState::Failed) ? static_cast<NodeState>(m_.state)
+                                                                            : NodeState::Starting;
+        u.fault = m_.fault;
+        u.values.assign(m_.values._buffer, m_.values._buffer + m_.values._length);
+        sink_.deliver(std::move(u), now);
+      } catch (...) {  // no memory for the update: this one is lost
+      }
+    }
+  }
+
+  std::shared_ptr<CycloneDdsParticipant> p_;
+  dds::MonitorSink& sink_;
+  dds_entity_t topic_ = 0, reader_ = 0;
+  std::mutex mu_;
+  csc_msg_MonitorSample m_{};
+  double values_[kMaxMonitorValues] = {};
+};
+
 }  // namespace
+
+std::unique_ptr<dds::MonitorWriter> CycloneDdsParticipant::create_monitor_writer(const std::string& node,
+                                                                                std::uint64_t fingerprint) {
+  return std::make_unique<MonitorWriter>(shared_from_this(), node, fingerprint);
+}
+std::unique_ptr<dds::MonitorReader> CycloneDdsParticipant::create_monitor_reader(dds::MonitorSink& sink) {
+  return std::make_unique<MonitorReader>(shared_from_this(), sink);
+}
 
 std::unique_ptr<dds::StreamWriter> CycloneDdsParticipant::create_writer(const std::string& topic, StreamKind kind,
                                                                         const std::string& node) {

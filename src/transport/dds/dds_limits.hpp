@@ -44,6 +44,8 @@ inline constexpr std::int32_t kLeaseDurationS = 10;
 
 inline constexpr const char* kStatusTopic = "csc_status";
 inline constexpr const char* kCommandTopic = "csc_command";
+inline constexpr const char* kMonitorTopic = "csc_monitor";
+inline constexpr std::int32_t kMonitorInstances = 64;  ///< nodes (keyed by MonitorSample.node)
 
 /// RTPS well-known unicast ports (PB 7400, DG 250, PG 2, d1 10, d3 11): discovery (metatraffic)
 /// and user data of participant `id` in `domain`.

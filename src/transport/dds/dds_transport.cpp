@@ -12,7 +12,6 @@
 #include <stdexcept>
 #include <thread>
 #include <utility>
-#include <variant>
 
 #include "transport/dds/dds_limits.hpp"
 #include "transport/text_checks.hpp"
@@ -38,7 +37,7 @@ class SenderThread {
   SenderThread(const SenderThread&) = delete;
   SenderThread& operator=(const SenderThread&) = delete;
 
-  void add(DdsPublisher* p) {
+  void add(Drainable* p) {
     std::lock_guard<std::mutex> lock(mu_);
     publishers_.push_back(p);
     if (!thread_.joinable()) {
@@ -48,7 +47,7 @@ class SenderThread {
     }
   }
   /// Returns once no drain of `p` is in progress (the drain holds the same mutex).
-  void remove(DdsPublisher* p) noexcept {
+  void remove(Drainable* p) noexcept {
     std::lock_guard<std::mutex> lock(mu_);
     publishers_.erase(std::remove(publishers_.begin(), publishers_.end(), p), publishers_.end());
   }
@@ -91,7 +90,7 @@ class SenderThread {
   }
   bool any_queued() noexcept {
     std::lock_guard<std::mutex> lock(mu_);
-    return std::any_of(publishers_.begin(), publishers_.end(), [](const DdsPublisher* p) { return p->ring_.size() > 0; });
+    return std::any_of(publishers_.begin(), publishers_.end(), [](const Drainable* p) { return p->queued(); });
   }
   void run() noexcept {
     pthread_setname_np(pthread_self(), "csc-dds-tx");
@@ -108,7 +107,7 @@ class SenderThread {
   }
 
   std::mutex mu_;  // the publisher list and drains; never taken by the loop
-  std::vector<DdsPublisher*> publishers_;
+  std::vector<Drainable*> publishers_;
   int priority_ = 0;
   int cpu_ = -1;
   std::thread thread_;
@@ -199,15 +198,14 @@ void DdsSubscriber::deliver(const Sample& s) noexcept {
 // ---------------------------------------------------------------------------------------------
 // Control: a queue and a dispatch thread per channel.
 
-class ControlDispatch {
+/// A thread running queued jobs in order: where handlers are called, never on a middleware
+/// thread. Bounded: a handler that blocks loses the excess (counted).
+class DispatchThread {
  public:
-  using StatusHandler = std::function<void(const NodeStatus&, std::int64_t)>;
-  using CommandHandler = std::function<void(const TrialCommand&, std::int64_t)>;
-  /// Received items waiting for the handlers at most (a handler that blocks loses the excess).
   static constexpr std::size_t kMaxQueued = 4096;
 
-  ControlDispatch() : thread_([this] { run(); }) {}
-  ~ControlDispatch() {
+  explicit DispatchThread(const char* name) : name_(name), thread_([this] { run(); }) {}
+  ~DispatchThread() {
     {
       std::lock_guard<std::mutex> lock(mu_);
       stop_ = true;
@@ -215,34 +213,23 @@ class ControlDispatch {
     cv_.notify_one();
     thread_.join();
   }
-  ControlDispatch(const ControlDispatch&) = delete;
-  ControlDispatch& operator=(const ControlDispatch&) = delete;
+  DispatchThread(const DispatchThread&) = delete;
+  DispatchThread& operator=(const DispatchThread&) = delete;
 
-  template <typename T>
-  void push(T&& item, std::int64_t arrival_ns) noexcept {
+  void push(std::function<void()> job) noexcept {
     try {
       std::lock_guard<std::mutex> lock(mu_);
       if (queue_.size() >= kMaxQueued) {
         ++dropped_;
         return;
       }
-      queue_.push_back(Item{std::forward<T>(item), arrival_ns});
-    } catch (...) {  // allocation failed: the item is lost, counted
+      queue_.push_back(std::move(job));
+    } catch (...) {  // allocation failed: the job is lost, counted
       std::lock_guard<std::mutex> lock(mu_);
       ++dropped_;
       return;
     }
     cv_.notify_one();
-  }
-  void set(StatusHandler h) {
-    auto p = h ? std::make_shared<const StatusHandler>(std::move(h)) : nullptr;
-    std::lock_guard<std::mutex> lock(handlers_mu_);
-    status_ = std::move(p);
-  }
-  void set(CommandHandler h) {
-    auto p = h ? std::make_shared<const CommandHandler>(std::move(h)) : nullptr;
-    std::lock_guard<std::mutex> lock(handlers_mu_);
-    command_ = std::move(p);
   }
   std::uint64_t dropped() const {
     std::lock_guard<std::mutex> lock(mu_);
@@ -250,54 +237,35 @@ class ControlDispatch {
   }
 
  private:
-  struct Item {
-    std::variant<NodeStatus, TrialCommand> value;
-    std::int64_t arrival_ns;
-  };
-
   void run() noexcept {
-    pthread_setname_np(pthread_self(), "csc-dds-ctl");
+    pthread_setname_np(pthread_self(), name_);
     std::unique_lock<std::mutex> lock(mu_);
     while (true) {
       cv_.wait(lock, [this] { return stop_ || !queue_.empty(); });
       if (stop_) return;
-      Item item = std::move(queue_.front());
+      std::function<void()> job = std::move(queue_.front());
       queue_.pop_front();
       lock.unlock();
-      call(item);
+      try {
+        job();
+      } catch (...) {
+        // A throwing handler must not end the dispatch thread.
+      }
       lock.lock();
     }
   }
-  void call(const Item& item) noexcept {
-    try {
-      if (const auto* s = std::get_if<NodeStatus>(&item.value)) {
-        if (auto h = handler(status_)) (*h)(*s, item.arrival_ns);
-      } else if (auto h = handler(command_)) {
-        (*h)(std::get<TrialCommand>(item.value), item.arrival_ns);
-      }
-    } catch (...) {
-      // A throwing handler must not end the channel's dispatch thread.
-    }
-  }
-  template <typename H>
-  std::shared_ptr<const H> handler(const std::shared_ptr<const H>& slot) {
-    std::lock_guard<std::mutex> lock(handlers_mu_);
-    return slot;
-  }
 
+  const char* name_;
   mutable std::mutex mu_;  // queue_, stop_, dropped_
   std::condition_variable cv_;
-  std::deque<Item> queue_;
+  std::deque<std::function<void()>> queue_;
   bool stop_ = false;
   std::uint64_t dropped_ = 0;
-  std::mutex handlers_mu_;
-  std::shared_ptr<const StatusHandler> status_;
-  std::shared_ptr<const CommandHandler> command_;
   std::thread thread_;  // last: starts once every member is ready
 };
 
 DdsControlChannel::DdsControlChannel(std::shared_ptr<Participant> participant, const std::string& node)
-    : node_(node), participant_(std::move(participant)), dispatch_(std::make_unique<ControlDispatch>()) {
+    : node_(node), participant_(std::move(participant)), dispatch_(std::make_unique<DispatchThread>("csc-dds-ctl")) {
   check_node_name(node_);
   endpoints_ = participant_->create_control(*this);
 }
@@ -323,9 +291,15 @@ void DdsControlChannel::send_command(const TrialCommand& c) {
   endpoints_->write(w);
 }
 
-void DdsControlChannel::on_status(std::function<void(const NodeStatus&, std::int64_t)> h) { dispatch_->set(std::move(h)); }
+void DdsControlChannel::on_status(std::function<void(const NodeStatus&, std::int64_t)> h) {
+  auto p = h ? std::make_shared<const StatusHandler>(std::move(h)) : nullptr;
+  std::lock_guard<std::mutex> lock(handlers_mu_);
+  status_handler_ = std::move(p);
+}
 void DdsControlChannel::on_command(std::function<void(const TrialCommand&, std::int64_t)> h) {
-  dispatch_->set(std::move(h));
+  auto p = h ? std::make_shared<const CommandHandler>(std::move(h)) : nullptr;
+  std::lock_guard<std::mutex> lock(handlers_mu_);
+  command_handler_ = std::move(p);
 }
 std::uint64_t DdsControlChannel::dispatch_dropped() const noexcept { return dispatch_->dropped(); }
 
@@ -337,7 +311,15 @@ void DdsControlChannel::deliver(NodeStatus&& s, std::int64_t arrival_ns) noexcep
   } catch (...) {  // no memory for the checked text: the item is lost, like a full queue
     return;
   }
-  dispatch_->push(std::move(s), arrival_ns);
+  // The handler current when the item is dispatched (set from any thread meanwhile).
+  dispatch_->push([this, s = std::move(s), arrival_ns] {
+    std::shared_ptr<const StatusHandler> h;
+    {
+      std::lock_guard<std::mutex> lock(handlers_mu_);
+      h = status_handler_;
+    }
+    if (h) (*h)(s, arrival_ns);
+  });
 }
 void DdsControlChannel::deliver(TrialCommand&& c, std::int64_t arrival_ns) noexcept {
   try {
@@ -345,7 +327,68 @@ void DdsControlChannel::deliver(TrialCommand&& c, std::int64_t arrival_ns) noexc
   } catch (...) {
     return;
   }
-  dispatch_->push(std::move(c), arrival_ns);
+  dispatch_->push([this, c = std::move(c), arrival_ns] {
+    std::shared_ptr<const CommandHandler> h;
+    {
+      std::lock_guard<std::mutex> lock(handlers_mu_);
+      h = command_handler_;
+    }
+    if (h) (*h)(c, arrival_ns);
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// Monitoring stream.
+
+DdsMonitorPublisher::DdsMonitorPublisher(std::shared_ptr<Participant> participant, std::shared_ptr<SenderThread> sender,
+                                         const std::string& node, std::uint64_t fingerprint)
+    : participant_(std::move(participant)), sender_(std::move(sender)), ring_(8) {
+  check_node_name(node);
+  writer_ = participant_->create_monitor_writer(node, fingerprint);
+  sender_->add(this);
+}
+
+DdsMonitorPublisher::~DdsMonitorPublisher() { sender_->remove(this); }
+
+bool DdsMonitorPublisher::publish(const MonitorRow& row) noexcept {
+  if (row.n > kMaxMonitorValues || !ring_.push(row)) {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  sender_->notify();
+  return true;
+}
+
+bool DdsMonitorPublisher::drain() noexcept {
+  MonitorRow row;
+  bool any = false;
+  while (ring_.pop(row)) {
+    if (writer_->write(row)) written_.fetch_add(1, std::memory_order_relaxed);
+    any = true;
+  }
+  return any;
+}
+
+DdsMonitorSubscription::DdsMonitorSubscription(std::shared_ptr<Participant> participant,
+                                               std::function<void(const MonitorUpdate&, std::int64_t)> handler)
+    : participant_(std::move(participant)),
+      handler_(std::move(handler)),
+      dispatch_(std::make_unique<DispatchThread>("csc-dds-mon")) {
+  reader_ = participant_->create_monitor_reader(*this);
+}
+
+DdsMonitorSubscription::~DdsMonitorSubscription() {
+  reader_.reset();    // no delivery after this
+  dispatch_.reset();  // waits for a handler in progress
+}
+
+void DdsMonitorSubscription::deliver(MonitorUpdate&& u, std::int64_t arrival_ns) noexcept {
+  try {
+    u.node = sanitize_text(u.node, kNodeNameMax);
+  } catch (...) {
+    return;
+  }
+  dispatch_->push([this, u = std::move(u), arrival_ns] { handler_(u, arrival_ns); });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -364,6 +407,15 @@ std::unique_ptr<DdsSubscriber> DdsTransport::open_subscriber(const TopicSpec& sp
 }
 std::unique_ptr<DdsControlChannel> DdsTransport::open_control_channel(const std::string& node) {
   return std::make_unique<DdsControlChannel>(participant_, node);
+}
+
+std::unique_ptr<MonitorPublisher> DdsTransport::make_monitor_publisher(const std::string& node, std::uint64_t fingerprint) {
+  return std::make_unique<DdsMonitorPublisher>(participant_, sender_, node, fingerprint);
+}
+
+std::unique_ptr<MonitorSubscription> DdsTransport::subscribe_monitor(
+    std::function<void(const MonitorUpdate&, std::int64_t)> handler) {
+  return std::make_unique<DdsMonitorSubscription>(participant_, std::move(handler));
 }
 
 bool DdsTransport::set_sender_priority(int fifo_priority) {

@@ -23,7 +23,9 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -34,10 +36,22 @@
 namespace csc::transport::dds {
 
 class SenderThread;
-class ControlDispatch;
+class DispatchThread;
+
+/// What the sender thread drains: a real-time side's hand-off ring into its vendor writer.
+class Drainable {
+ public:
+  /// Writes what was queued; true if anything was (the sender thread only).
+  virtual bool drain() noexcept = 0;
+  /// True when something waits in the ring.
+  virtual bool queued() const noexcept = 0;
+
+ protected:
+  ~Drainable() = default;
+};
 
 /// Real-time side of an outgoing stream over DDS.
-class DdsPublisher final : public Publisher {
+class DdsPublisher final : public Publisher, private Drainable {
  public:
   DdsPublisher(std::shared_ptr<Participant> participant, std::shared_ptr<SenderThread> sender, const TopicSpec& spec);
   ~DdsPublisher() override;
@@ -57,9 +71,8 @@ class DdsPublisher final : public Publisher {
   const TopicSpec& spec() const noexcept { return spec_; }
 
  private:
-  friend class SenderThread;
-  /// Sender thread: writes what the loop queued; true if anything was sent.
-  bool drain() noexcept;
+  bool drain() noexcept override;
+  bool queued() const noexcept override { return ring_.size() > 0; }
 
   TopicSpec spec_;
   std::shared_ptr<Participant> participant_;
@@ -136,10 +149,56 @@ class DdsControlChannel final : public ControlChannel, private ControlSink {
   void deliver(NodeStatus&& s, std::int64_t arrival_ns) noexcept override;
   void deliver(TrialCommand&& c, std::int64_t arrival_ns) noexcept override;
 
+  using StatusHandler = std::function<void(const NodeStatus&, std::int64_t)>;
+  using CommandHandler = std::function<void(const TrialCommand&, std::int64_t)>;
+
   std::string node_;
   std::shared_ptr<Participant> participant_;
-  std::unique_ptr<ControlDispatch> dispatch_;
+  std::mutex handlers_mu_;
+  std::shared_ptr<const StatusHandler> status_handler_;
+  std::shared_ptr<const CommandHandler> command_handler_;
+  std::unique_ptr<DispatchThread> dispatch_;
   std::unique_ptr<ControlEndpoints> endpoints_;  // last: destroyed first, then the dispatch thread
+};
+
+/// Real-time side of a node's monitoring stream over DDS (a ring the sender thread drains).
+class DdsMonitorPublisher final : public MonitorPublisher, private Drainable {
+ public:
+  DdsMonitorPublisher(std::shared_ptr<Participant> participant, std::shared_ptr<SenderThread> sender,
+                      const std::string& node, std::uint64_t fingerprint);
+  ~DdsMonitorPublisher() override;
+  DdsMonitorPublisher(const DdsMonitorPublisher&) = delete;
+  DdsMonitorPublisher& operator=(const DdsMonitorPublisher&) = delete;
+
+  bool publish(const MonitorRow& row) noexcept override;  ///< real-time safe
+  std::uint64_t dropped() const noexcept override { return dropped_.load(std::memory_order_relaxed); }
+  std::uint64_t written() const noexcept { return written_.load(std::memory_order_relaxed); }
+
+ private:
+  bool drain() noexcept override;
+  bool queued() const noexcept override { return ring_.size() > 0; }
+
+  std::shared_ptr<Participant> participant_;
+  std::shared_ptr<SenderThread> sender_;
+  std::unique_ptr<MonitorWriter> writer_;
+  SpscRing<MonitorRow> ring_;
+  std::atomic<std::uint64_t> dropped_{0}, written_{0};
+};
+
+/// Every node's monitoring stream, handed to the handler on a dispatch thread of its own.
+class DdsMonitorSubscription final : public MonitorSubscription, private MonitorSink {
+ public:
+  DdsMonitorSubscription(std::shared_ptr<Participant> participant,
+                         std::function<void(const MonitorUpdate&, std::int64_t)> handler);
+  ~DdsMonitorSubscription() override;
+
+ private:
+  void deliver(MonitorUpdate&& u, std::int64_t arrival_ns) noexcept override;
+
+  std::shared_ptr<Participant> participant_;
+  std::function<void(const MonitorUpdate&, std::int64_t)> handler_;
+  std::unique_ptr<DispatchThread> dispatch_;
+  std::unique_ptr<MonitorReader> reader_;  // last: destroyed first
 };
 
 /// A transport bound to one DDS participant.
@@ -156,6 +215,9 @@ class DdsTransport : public Transport {
     return open_control_channel(node);
   }
   std::string describe() const override { return participant_->describe(); }
+  std::unique_ptr<MonitorPublisher> make_monitor_publisher(const std::string& node, std::uint64_t fingerprint) override;
+  std::unique_ptr<MonitorSubscription> subscribe_monitor(
+      std::function<void(const MonitorUpdate&, std::int64_t arrival_ns)> handler) override;
 
   /// Same endpoints with their concrete type (diagnostics: matched(), rejected(), ...).
   /// Throws std::invalid_argument on an empty topic, a node name longer than 64 characters, a

@@ -90,6 +90,29 @@ class ControlEndpoints {
   virtual int command_matched() const = 0;  ///< command readers matched by our writer
 };
 
+/// Where a monitoring reader hands what it took (every node of the trial).
+class MonitorSink {
+ public:
+  virtual void deliver(MonitorUpdate&& u, std::int64_t arrival_ns) noexcept = 0;
+
+ protected:
+  ~MonitorSink() = default;
+};
+
+/// Writes one node's monitoring stream ("csc_monitor", keyed by node, best effort, latest wins).
+class MonitorWriter {
+ public:
+  virtual ~MonitorWriter() = default;
+  /// The sender thread only; false when the middleware's write failed.
+  virtual bool write(const MonitorRow& row) noexcept = 0;
+};
+
+/// Reads every node's monitoring stream; once destroyed, never calls its sink again.
+class MonitorReader {
+ public:
+  virtual ~MonitorReader() = default;
+};
+
 /// One confined participant (domain, partition, interfaces of a NetworkSettings).
 class Participant {
  public:
@@ -103,6 +126,9 @@ class Participant {
   virtual std::unique_ptr<StreamReader> create_reader(const std::string& topic, StreamKind kind,
                                                       const std::string& node, StreamSink& sink) = 0;
   virtual std::unique_ptr<ControlEndpoints> create_control(ControlSink& sink) = 0;
+  /// The monitoring stream of `node` (samples carry `fingerprint`), and a reader of every node's.
+  virtual std::unique_ptr<MonitorWriter> create_monitor_writer(const std::string& node, std::uint64_t fingerprint) = 0;
+  virtual std::unique_ptr<MonitorReader> create_monitor_reader(MonitorSink& sink) = 0;
   /// "<vendor> domain=N partition=P interfaces=[..] peers=[..] ..." (one line).
   virtual std::string describe() const = 0;
 };

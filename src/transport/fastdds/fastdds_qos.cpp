@@ -179,6 +179,21 @@ fdds::DataReaderQos stream_reader_qos() {
   return q;
 }
 
+fdds::DataWriterQos monitor_writer_qos() {
+  fdds::DataWriterQos q;
+  base_endpoint(fdds::BEST_EFFORT_RELIABILITY_QOS, 1, 1, q.reliability(), q.durability(), q.history(),
+                q.resource_limits(), q.data_sharing());
+  q.publish_mode().kind = fdds::SYNCHRONOUS_PUBLISH_MODE;
+  return q;
+}
+
+fdds::DataReaderQos monitor_reader_qos() {
+  fdds::DataReaderQos q;
+  base_endpoint(fdds::BEST_EFFORT_RELIABILITY_QOS, 1, csc::transport::dds::kMonitorInstances, q.reliability(),
+                q.durability(), q.history(), q.resource_limits(), q.data_sharing());
+  return q;
+}
+
 fdds::DataWriterQos control_writer_qos(std::int32_t depth, std::int32_t max_instances) {
   fdds::DataWriterQos q;
   base_endpoint(fdds::RELIABLE_RELIABILITY_QOS, depth, max_instances, q.reliability(),

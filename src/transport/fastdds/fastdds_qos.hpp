@@ -53,6 +53,9 @@ eprosima::fastdds::dds::DomainParticipantQos participant_qos(const NetworkSettin
 eprosima::fastdds::dds::DataWriterQos stream_writer_qos();
 eprosima::fastdds::dds::DataReaderQos stream_reader_qos();
 /// Control: RELIABLE, KEEP_LAST (status 1 per instance, command 16), VOLATILE, data sharing off.
+/// Monitoring: BEST_EFFORT, latest per node (KEEP_LAST 1), readers of every node (kMonitorInstances).
+eprosima::fastdds::dds::DataWriterQos monitor_writer_qos();
+eprosima::fastdds::dds::DataReaderQos monitor_reader_qos();
 eprosima::fastdds::dds::DataWriterQos control_writer_qos(std::int32_t depth, std::int32_t max_instances);
 eprosima::fastdds::dds::DataReaderQos control_reader_qos(std::int32_t depth, std::int32_t max_instances);
 

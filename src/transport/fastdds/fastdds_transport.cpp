@@ -141,6 +141,8 @@ fdds::TopicDataType* make_composite_type() {
 fdds::TopicDataType* make_force_type() { return new SerializedKeyType<csc::msg::ForceSamplePubSubType>(); }
 fdds::TopicDataType* make_status_type() { return new SerializedKeyType<csc::msg::NodeStatusPubSubType>(); }
 fdds::TopicDataType* make_command_type() { return new SerializedKeyType<csc::msg::TrialCommandPubSubType>(); }
+fdds::TopicDataType* make_monitor_type() { return new SerializedKeyType<csc::msg::MonitorSamplePubSubType>(); }
+constexpr const char* kMonitorType = "csc::msg::MonitorSample";
 
 void to_wire(const Sample& s, csc::msg::Header& h) {
   h.source(s.h.source);
@@ -236,6 +238,8 @@ class FastDdsParticipant final : public dds::Participant, public std::enable_sha
   std::unique_ptr<dds::StreamReader> create_reader(const std::string& topic, StreamKind kind, const std::string& node,
                                                    dds::StreamSink& sink) override;
   std::unique_ptr<dds::ControlEndpoints> create_control(dds::ControlSink& sink) override;
+  std::unique_ptr<dds::MonitorWriter> create_monitor_writer(const std::string& node, std::uint64_t fingerprint) override;
+  std::unique_ptr<dds::MonitorReader> create_monitor_reader(dds::MonitorSink& sink) override;
   std::string describe() const override;
 
   FastDdsParticipantInfo info() const;
@@ -670,7 +674,106 @@ class Control final : public dds::ControlEndpoints {
   fdds::DataReader* command_reader_ = nullptr;
 };
 
+// ---------------------------------------------------------------------------------------------
+// Monitoring.
+
+class MonitorWriter final : public dds::MonitorWriter {
+ public:
+  MonitorWriter(std::shared_ptr<FastDdsParticipant> p, const std::string& node, std::uint64_t fingerprint)
+      : p_(std::move(p)) {
+    m_.node(node);
+    m_.fingerprint(fingerprint);
+    m_.values().reserve(kMaxMonitorValues);  // the sender thread's buffer: no allocation per write
+    topic_ = p_->acquire_topic(dds::kMonitorTopic, kMonitorType, &make_monitor_type);
+    writer_ = p_->publisher()->create_datawriter(topic_, monitor_writer_qos(), nullptr, fdds::StatusMask::none());
+    if (writer_ == nullptr) {
+      p_->release_topic(dds::kMonitorTopic);
+      throw std::runtime_error("fastdds: cannot create the monitoring writer");
+    }
+  }
+  ~MonitorWriter() override {
+    p_->publisher()->delete_datawriter(writer_);
+    p_->release_topic(dds::kMonitorTopic);
+  }
+  bool write(const MonitorRow& r) noexcept override {
+    try {
+      m_.seq(r.seq);
+      m_.stamp_ns(r.stamp_ns);
+      m_.trial_time_s(r.trial_time_s);
+      m_.state(static_cast<std::uint8_t>(r.state));
+      m_.fault(r.fault);
+      m_.values().assign(r.v, r.v + r.n);
+      return writer_->write(&m_);
+    } catch (...) {
+      return false;
+    }
+  }
+
+ private:
+  std::shared_ptr<FastDdsParticipant> p_;
+  fdds::Topic* topic_ = nullptr;
+  fdds::DataWriter* writer_ = nullptr;
+  csc::msg::MonitorSample m_;
+};
+
+class MonitorReader final : public dds::MonitorReader, private fdds::DataReaderListener {
+ public:
+  MonitorReader(std::shared_ptr<FastDdsParticipant> p, dds::MonitorSink& sink) : p_(std::move(p)), sink_(sink) {
+    topic_ = p_->acquire_topic(dds::kMonitorTopic, kMonitorType, &make_monitor_type);
+    reader_ = p_->subscriber()->create_datareader(topic_, monitor_reader_qos(), this, fdds::StatusMask::data_available());
+    if (reader_ == nullptr) {
+      p_->release_topic(dds::kMonitorTopic);
+      throw std::runtime_error("fastdds: cannot create the monitoring reader");
+    }
+  }
+  ~MonitorReader() override {
+    reader_->set_listener(nullptr);
+    p_->subscriber()->delete_datareader(reader_);
+    p_->release_topic(dds::kMonitorTopic);
+  }
+
+ private:
+  void on_data_available(fdds::DataReader* r) override {
+    std::lock_guard<std::mutex> lock(mu_);  // a leaf lock: the sink only queues
+    for (int i = 0; i < kMaxTakesPerCallback; ++i) {
+      if (r->take_next_sample(&m_, &info_) != ReturnCode::RETCODE_OK) break;
+      const std::int64_t now = monotonic_ns();
+      if (!info_.valid_data) continue;
+      try {
+        MonitorUpdate u;
+        u.node = m_.node().to_string();
+        u.fingerprint = m_.fingerprint();
+        u.seq = m_.seq();
+        u.stamp_ns = m_.stamp_ns();
+        u.trial_time_s = m_.trial_time_s();
+        u.state = m_.state() <= static_cast<std::uint8_t>(NodeState::Failed) ? static_cast<NodeState>(m_.state())
+                                                                             : NodeState::Starting;
+        u.fault = m_.fault();
+        u.values = m_.values();
+        sink_.deliver(std::move(u), now);
+      } catch (...) {  // no memory for the update: this one is lost (never unwind into Fast DDS)
+      }
+    }
+  }
+
+  std::shared_ptr<FastDdsParticipant> p_;
+  dds::MonitorSink& sink_;
+  fdds::Topic* topic_ = nullptr;
+  fdds::DataReader* reader_ = nullptr;
+  std::mutex mu_;
+  csc::msg::MonitorSample m_;
+  fdds::SampleInfo info_;
+};
+
 }  // namespace
+
+std::unique_ptr<dds::MonitorWriter> FastDdsParticipant::create_monitor_writer(const std::string& node,
+                                                                             std::uint64_t fingerprint) {
+  return std::make_unique<MonitorWriter>(shared_from_this(), node, fingerprint);
+}
+std::unique_ptr<dds::MonitorReader> FastDdsParticipant::create_monitor_reader(dds::MonitorSink& sink) {
+  return std::make_unique<MonitorReader>(shared_from_this(), sink);
+}
 
 std::unique_ptr<dds::StreamWriter> FastDdsParticipant::create_writer(const std::string& topic, StreamKind kind,
                                                                      const std::string& node) {

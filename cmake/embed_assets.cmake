@@ -1,0 +1,17 @@
+# Writes OUT: one `const std::string& csc::dashboard::asset_<stem>()` per file of INPUTS, its
+# bytes as a raw string literal (a delimiter no asset contains). INPUTS: paths separated by '|'.
+set(_out "// Generated from src/dashboard/assets by cmake/embed_assets.cmake: do not edit.\n#include <string>\nnamespace csc::dashboard {\n")
+string(REPLACE "|" ";" _inputs "${INPUTS}")
+foreach(f ${_inputs})
+  get_filename_component(stem ${f} NAME)
+  string(MAKE_C_IDENTIFIER ${stem} id)
+  file(READ ${f} body)
+  string(FIND "${body}" ")csc_asset\"" clash)
+  if(NOT clash EQUAL -1)
+    message(FATAL_ERROR "${f} contains the raw-string delimiter )csc_asset\"")
+  endif()
+  string(APPEND _out "const std::string& asset_${id}() {\n  static const std::string s = R\"csc_asset(${body})csc_asset\";\n  return s;\n}\n")
+endforeach()
+string(APPEND _out "}  // namespace csc::dashboard\n")
+file(WRITE ${OUT}.tmp "${_out}")
+file(COPY_FILE ${OUT}.tmp ${OUT} ONLY_IF_DIFFERENT)
