@@ -126,6 +126,7 @@ bool NodeRuntime::schedule_redesign(std::unique_ptr<control::NodeLaw> law, std::
 
 void NodeRuntime::start(std::int64_t t0_ns) {
   reset_inputs(t0_ns);
+  record_phase_ = 0;
   watch_from_ns_ = t0_ns;
   engage_ = Engage::Engaged;
   joined_ = false;
@@ -135,6 +136,7 @@ void NodeRuntime::start(std::int64_t t0_ns) {
 
 void NodeRuntime::join(std::int64_t t0_ns, std::int64_t now_ns) {
   reset_inputs(t0_ns);
+  record_phase_ = 0;
   // The peers have been running since t0: silence counts from now, not from t0, and the
   // device (at rest, just switched on) starts now; a simulated plant would otherwise have to
   // integrate the whole elapsed trial in its first read.
@@ -422,30 +424,40 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     send(out, s, faults_on);
   }
 
-  if (recorder_) {
-    Recorder::Row row;
-    std::size_t c = 0;
-    row[c++] = step_.t_s;
-    row[c++] = static_cast<double>(period_error_ns) * 1e-3;
-    row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
-    row[c++] = gain_;
-    for (int j = 0; j < dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
-    for (const auto& in : inputs_) {
-      const bool have = in.line->current() != nullptr;
-      row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");
-      row[c++] = in.counters.received ? static_cast<double>(in.last_latency_ns) * 1e-6 : std::nan("");
-      row[c++] = in.rtt.count() ? static_cast<double>(in.last_rtt_ns) * 1e-6 : std::nan("");
-    }
-    for (int k = 0; k < law_columns_; ++k) row[c++] = step_.record[static_cast<std::size_t>(k)];
-    if (lossless_) {
+  // A row every record_every periods from the start (output.record_every).
+  row_built_ = false;
+  const bool row_due = record_phase_ == 0;
+  if (++record_phase_ >= spec_.record_every) record_phase_ = 0;
+  if (row_due && (recorder_ || keep_rows_)) {
+    build_row(period_error_ns, last_compute_ns);
+    row_built_ = true;
+    if (recorder_ && lossless_) {
       try {
-        recorder_->push_wait(row);
+        recorder_->push_wait(row_.data());
       } catch (...) {
       }
-    } else {
-      recorder_->push(row);
+    } else if (recorder_) {
+      recorder_->push(row_.data());
     }
   }
+}
+
+void NodeRuntime::build_row(std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept {
+  double* row = row_.data();
+  std::size_t c = 0;
+  row[c++] = step_.t_s;
+  row[c++] = static_cast<double>(period_error_ns) * 1e-3;
+  row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
+  row[c++] = gain_;
+  const auto& cmd = step_.command;
+  for (int j = 0; j < device_.info().dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
+  for (const auto& in : inputs_) {
+    const bool have = in.line->current() != nullptr;
+    row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");
+    row[c++] = in.counters.received ? static_cast<double>(in.last_latency_ns) * 1e-6 : std::nan("");
+    row[c++] = in.rtt.count() ? static_cast<double>(in.last_rtt_ns) * 1e-6 : std::nan("");
+  }
+  for (int k = 0; k < law_columns_; ++k) row[c++] = step_.record[static_cast<std::size_t>(k)];
 }
 
 void NodeRuntime::stop() noexcept {

@@ -123,6 +123,8 @@ struct NodeSpec {
   SafetySettings safety;
   SendFaults send_faults;    ///< fault injection on the outputs (tests, rehearsals)
   MotionLimits motion_limits;
+  /// A recorded row every this many periods, counted from the start (`output.record_every`).
+  std::uint32_t record_every = 1;
 };
 
 /// Why a node is in its safe state.
@@ -174,10 +176,15 @@ class NodeRuntime {
   std::vector<std::string> record_columns() const;
   /// Rows go to `rec` from now on (nullptr: no recording). `lossless` waits for room when
   /// the recorder is behind (csc-sim only: the real-time loop drops and counts instead).
+  /// A row is built every NodeSpec::record_every periods.
   void attach_recorder(Recorder* rec, bool lossless = false) noexcept {
     recorder_ = rec;
     lossless_ = lossless;
   }
+  /// Builds the rows also without a recorder (csc-sim reads them with row()).
+  void keep_rows(bool keep) noexcept { keep_rows_ = keep; }
+  /// The row of the latest tick (record_columns() values), or nullptr when that tick built none.
+  const double* row() const noexcept { return row_built_ ? row_.data() : nullptr; }
 
   /// Trial start at `t0_ns` (node clock): resets delay lines, starts the device.
   void start(std::int64_t t0_ns);
@@ -295,6 +302,8 @@ class NodeRuntime {
   /// Largest gap between arrivals of a steady stream: half the peer timeout.
   std::int64_t steady_gap_ns() const noexcept { return spec_.safety.peer_timeout_ns / 2; }
   void reset_inputs(std::int64_t t0_ns);
+  /// Fills row_ (record_columns() order) from this tick's values.
+  void build_row(std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept;
 
   /// Engagement of the command while no fault is active.
   enum class Engage : std::uint8_t {
@@ -310,6 +319,10 @@ class NodeRuntime {
   std::vector<Output> outputs_;
   Recorder* recorder_ = nullptr;
   bool lossless_ = false;
+  bool keep_rows_ = false;
+  bool row_built_ = false;
+  std::uint32_t record_phase_ = 0;  ///< periods since the last row, modulo record_every
+  std::array<double, Recorder::kMaxColumns> row_{};
   control::LawStep step_{};
   device::DeviceState state_{};
   std::int64_t t0_ns_ = 0;
