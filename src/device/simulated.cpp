@@ -43,8 +43,13 @@ void SimulatedDevice::read(std::int64_t now_ns, DeviceState& out) noexcept {
     ++n;
   }
   steps_ += n;
-  out = DeviceState{};
+  // out = DeviceState{} field by field: the whole-struct form compiles to `rep stos`, slow to start.
   out.t_ns = t_plant_ns_;
+  out.position.fill(0.0);
+  out.velocity.fill(0.0);
+  out.force.fill(0.0);
+  out.button = out.clutch = false;
+  out.ok = true;
   measure(out);
   out.ok = out.ok && ok;
 }

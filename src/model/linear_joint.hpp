@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 
 #include "model/environment.hpp"
 #include "model/joint_model.hpp"
@@ -28,8 +29,16 @@ struct JointDisturbance {
   double value = 0.0;   ///< constant value, value after the step, or sine amplitude
   double at_s = 0.0;    ///< step time, s
   double frequency_hz = 0.0, phase_rad = 0.0, offset = 0.0;  ///< sine: offset + value sin(2πft + φ)
-  /// d at time t (s since start).
-  double at(double t_s) const noexcept;
+  /// d at time t (s since start). Inline: the integrator evaluates it four times a step.
+  double at(double t_s) const noexcept {
+    switch (kind) {
+      case Kind::None: return 0.0;
+      case Kind::Constant: return value;
+      case Kind::Step: return t_s >= at_s ? value : 0.0;
+      case Kind::Sine: return offset + value * std::sin(2.0 * M_PI * frequency_hz * t_s + phase_rad);
+    }
+    return 0.0;
+  }
 };
 
 class LinearJoint {
@@ -44,8 +53,16 @@ class LinearJoint {
   /// Advances by h (s) with u held constant over the step. Real-time safe.
   void step(double u, double h) noexcept;
 
-  /// Right-hand side of the ODE at time t (s) and state x under input u.
-  State derivative(double t_s, const State& x, double u) const noexcept;
+  /// Right-hand side of the ODE at time t (s) and state x under input u (inline: RK4 calls it
+  /// four times a step).
+  State derivative(double t_s, const State& x, double u) const noexcept {
+    double a = plant_.a1 * x[0] + plant_.a2 * x[1] + plant_.b * (u - env_.force(x[0], x[1]));
+    if (nl_.any()) {
+      const double s = std::sin(x[0]);
+      a += nl_.c_sin * s + nl_.c_xsin * x[0] * s;
+    }
+    return {x[1], a + dist_.at(t_s)};
+  }
 
   const State& state() const noexcept { return x_; }
   double position() const noexcept { return x_[0]; }

@@ -27,6 +27,8 @@ class DurationHistogram {
     if (this != &o) {
       std::copy(o.bins_.get(), o.bins_.get() + kBins + 1, bins_.get());
       bin_ns_ = o.bin_ns_;
+      last_ns_ = 0;
+      last_bin_ = 0;
       count_ = o.count_;
       sum_ = o.sum_;
       max_ = o.max_;
@@ -37,8 +39,13 @@ class DurationHistogram {
   /// Adds one value (negative values count as 0). Real-time safe.
   void add(std::int64_t ns) noexcept {
     if (ns < 0) ns = 0;
-    const std::size_t b = static_cast<std::size_t>(ns / bin_ns_);
-    ++bins_[b < kBins ? b : kBins];
+    // Streams repeat their latency or delay (constant injected delays): skip the division.
+    if (ns != last_ns_) {
+      last_ns_ = ns;
+      const std::size_t b = static_cast<std::size_t>(ns / bin_ns_);
+      last_bin_ = b < kBins ? b : kBins;
+    }
+    ++bins_[last_bin_];
     ++count_;
     sum_ += static_cast<double>(ns);
     if (ns > max_) max_ = ns;
@@ -85,6 +92,8 @@ class DurationHistogram {
   std::uint64_t count_ = 0;
   double sum_ = 0;
   std::int64_t max_ = 0;
+  std::int64_t last_ns_ = 0;  // the latest value added and its bin
+  std::size_t last_bin_ = 0;
 };
 
 }  // namespace csc::runtime

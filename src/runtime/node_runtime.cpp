@@ -24,7 +24,7 @@ const char* to_string(Fault f) noexcept {
 }
 
 NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw& law, transport::Transport& transport)
-    : spec_(std::move(spec)), device_(device), law_(&law) {
+    : spec_(std::move(spec)), device_(device), info_(device.info()), law_(&law) {
   if (spec_.inputs.size() > control::kMaxPorts || spec_.outputs.size() > control::kMaxPorts)
     throw std::invalid_argument("node " + spec_.name + ": too many ports");
   law_columns_ = static_cast<int>(law_->record_columns().size());
@@ -155,7 +155,7 @@ void NodeRuntime::flush_inputs() noexcept {
 }
 
 void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
-  transport::Sample s;
+  transport::Sample& s = scratch_;  // a member: a local Sample would be zeroed (328 bytes) per call
   while (in.sub->pop(s)) {
     ++in.counters.received;
     // The same checks the received-sample fuzz target runs (runtime/sample_acceptance.hpp).
@@ -214,7 +214,7 @@ bool NodeRuntime::watched_inputs_steady(std::int64_t now_ns) const noexcept {
 }
 
 void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept {
-  ticks_.fetch_add(1, std::memory_order_relaxed);
+  ticks_.store(ticks_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer: no locked add
   step_.t_s = static_cast<double>(now_ns - t0_ns_) * 1e-9;
 
   // A tick this late means the node itself did not run (its process, or the whole machine,
@@ -293,7 +293,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   device_.read(now_ns, state_);
   if (spec_.motion_limits.active() && fault_.load(std::memory_order_relaxed) == Fault::None) {
     const MotionLimits& ml = spec_.motion_limits;
-    for (int j = 0; j < device_.info().dof; ++j) {
+    for (int j = 0; j < info_.dof; ++j) {
       const double x = state_.position[static_cast<std::size_t>(j)], v = state_.velocity[static_cast<std::size_t>(j)];
       const bool fast = ml.velocity > 0 && std::abs(v) > ml.velocity;
       if (fast || x < ml.position_min || x > ml.position_max) {
@@ -317,7 +317,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   step_.device = &state_;
   law_->step(step_);
 
-  const int dof = device_.info().dof;
+  const int dof = info_.dof;
   auto& cmd = step_.command;
   bool finite = true;
   for (int j = 0; j < dof; ++j) finite = finite && std::isfinite(cmd[static_cast<std::size_t>(j)]);
@@ -329,7 +329,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     }
     enter_fault(Fault::NonFiniteCommand, -1);
   }
-  const auto& lim = device_.info().command_limit;
+  const auto& lim = info_.command_limit;
   if (finite) {
     // Limit first, so the held command (and any ramp of it) stays within the device limit.
     for (int j = 0; j < dof; ++j) {
@@ -450,7 +450,7 @@ void NodeRuntime::build_row(std::int64_t period_error_ns, std::int64_t last_comp
   row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
   row[c++] = gain_;
   const auto& cmd = step_.command;
-  for (int j = 0; j < device_.info().dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
+  for (int j = 0; j < info_.dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
   for (const auto& in : inputs_) {
     const bool have = in.line->current() != nullptr;
     row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");

@@ -314,6 +314,7 @@ class NodeRuntime {
 
   NodeSpec spec_;
   device::Device& device_;
+  const device::DeviceInfo& info_;  ///< fixed once the device is open: read without a virtual call per tick
   control::NodeLaw* law_;  ///< the law in use (the trial's, or a re-designed one owned below)
   std::vector<Input> inputs_;
   std::vector<Output> outputs_;
@@ -324,6 +325,7 @@ class NodeRuntime {
   std::uint32_t record_phase_ = 0;  ///< periods since the last row, modulo record_every
   std::array<double, Recorder::kMaxColumns> row_{};
   control::LawStep step_{};
+  transport::Sample scratch_{};  ///< drain's received sample
   device::DeviceState state_{};
   std::int64_t t0_ns_ = 0;
   std::atomic<std::uint64_t> ticks_{0};

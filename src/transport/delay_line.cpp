@@ -8,7 +8,19 @@ DelayLine::DelayLine(DelayProfile profile, std::size_t capacity)
     : profile_(std::move(profile)),
       rng_(profile_.seed),
       buf_(std::make_unique<Pending[]>(capacity < 2 ? 2 : capacity)),
-      cap_(capacity < 2 ? 2 : capacity) {}
+      cap_(capacity < 2 ? 2 : capacity) {
+  if (profile_.base == DelayProfile::Base::Constant && profile_.jitter == DelayProfile::Jitter::None)
+    fixed_delay_ns_ = delay_ns(0);
+}
+
+std::int64_t DelayLine::delay_ns(std::int64_t arrival_ns) noexcept {
+  if (fixed_delay_ns_ >= 0) return fixed_delay_ns_;
+  double T = profile_.base_delay(static_cast<double>(arrival_ns - t0_ns_) * 1e-9);
+  if (profile_.jitter == DelayProfile::Jitter::Uniform) T += profile_.jitter_s * (2.0 * rng_.uniform() - 1.0);
+  if (profile_.jitter == DelayProfile::Jitter::Gaussian) T += profile_.jitter_s * rng_.normal();
+  if (!(T > 0.0)) T = 0.0;
+  return static_cast<std::int64_t>(std::llround(T * 1e9));
+}
 
 void DelayLine::reset(std::int64_t t0_ns) noexcept {
   t0_ns_ = t0_ns;
@@ -26,7 +38,7 @@ void DelayLine::reset(std::int64_t t0_ns) noexcept {
 bool DelayLine::push(const Sample& s) noexcept {
   ++counters_.arrived;
   last_arrival_ns_ = s.arrival_ns;
-  last_arrived_ = s;
+  copy_sample(last_arrived_, s);
   if (!arrived_any_) {
     incarnation_ = s.h.incarnation;
   } else if (s.h.incarnation != incarnation_) {
@@ -41,11 +53,7 @@ bool DelayLine::push(const Sample& s) noexcept {
     ++counters_.lost;
     return false;
   }
-  double T = profile_.base_delay(static_cast<double>(s.arrival_ns - t0_ns_) * 1e-9);
-  if (profile_.jitter == DelayProfile::Jitter::Uniform) T += profile_.jitter_s * (2.0 * rng_.uniform() - 1.0);
-  if (profile_.jitter == DelayProfile::Jitter::Gaussian) T += profile_.jitter_s * rng_.normal();
-  if (!(T > 0.0)) T = 0.0;
-  const std::int64_t visible = s.arrival_ns + static_cast<std::int64_t>(std::llround(T * 1e9));
+  const std::int64_t visible = s.arrival_ns + delay_ns(s.arrival_ns);
 
   if (size_ == cap_) {
     ++counters_.overflow;
@@ -55,13 +63,19 @@ bool DelayLine::push(const Sample& s) noexcept {
   // the insertion walks back only as far as jitter reorders them.
   std::size_t i = size_;
   while (i > 0 && at(i - 1).visible_ns > visible) {
-    at(i) = at(i - 1);
+    Pending& to = at(i);
+    const Pending& from = at(i - 1);
+    to.visible_ns = from.visible_ns;
+    to.epoch = from.epoch;
+    copy_sample_used(to.sample, from.sample);
     --i;
   }
   Pending& p = at(i);
   p.visible_ns = visible;
   p.epoch = epoch_;
-  p.sample = s;
+  copy_sample_used(p.sample, s);
+  // The ring's slots are cold (the line cycles through all of them): fetch the next one early.
+  if (size_ + 1 < cap_) __builtin_prefetch(&at(size_ + 1), 1);
   ++size_;
   return true;
 }
@@ -73,7 +87,7 @@ bool DelayLine::update(std::int64_t now_ns) noexcept {
     const bool newer = !has_current_ || p.epoch > current_epoch_ ||
                        (p.epoch == current_epoch_ && p.sample.h.seq > current_.h.seq);
     if (newer) {
-      current_ = p.sample;
+      copy_sample(current_, p.sample);
       current_epoch_ = p.epoch;
       current_visible_ns_ = p.visible_ns;
       has_current_ = true;
@@ -84,9 +98,10 @@ bool DelayLine::update(std::int64_t now_ns) noexcept {
     } else {
       ++counters_.overtaken;
     }
-    head_ = (head_ + 1) % cap_;
+    head_ = head_ + 1 == cap_ ? 0 : head_ + 1;
     --size_;
   }
+  if (size_ > 0) __builtin_prefetch(&at(0));  // written a delay ago: likely out of cache
   return changed;
 }
 

@@ -54,9 +54,16 @@ class DelayLine {
     std::uint64_t epoch;  // incarnation epoch of the sender
     Sample sample;
   };
-  Pending& at(std::size_t i) noexcept { return buf_[(head_ + i) % cap_]; }
+  Pending& at(std::size_t i) noexcept {
+    const std::size_t k = head_ + i;
+    return buf_[k < cap_ ? k : k - cap_];
+  }
+  /// Injected delay of a sample arriving at `arrival_ns`, ns (draws the jitter).
+  std::int64_t delay_ns(std::int64_t arrival_ns) noexcept;
 
   DelayProfile profile_;
+  /// A constant delay without jitter, ns, as delay_ns computes it; -1: computed per sample.
+  std::int64_t fixed_delay_ns_ = -1;
   DelayRandom rng_;
   std::unique_ptr<Pending[]> buf_;
   std::size_t cap_;

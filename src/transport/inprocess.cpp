@@ -13,26 +13,63 @@ class InProcessSubscriber final : public Subscriber {
  public:
   /// `instance`: the writer whose samples this subscriber receives, −1: every writer.
   InProcessSubscriber(InProcessNetwork& net, int topic, int instance, std::size_t cap)
-      : net_(net), topic_(topic), instance_(instance), ring_(cap) {
+      : net_(net), topic_(topic), instance_(instance), cap_(cap < 1 ? 1 : cap), slots_(std::make_unique<Sample[]>(cap_)) {
     net_.topics_[static_cast<std::size_t>(topic_)]->subscribers.push_back(this);
+    net_.pending_.reserve(++net_.subscribers_);
   }
   ~InProcessSubscriber() override {
     auto& subs = net_.topics_[static_cast<std::size_t>(topic_)]->subscribers;
     subs.erase(std::remove(subs.begin(), subs.end(), this), subs.end());
+    auto& p = net_.pending_;
+    p.erase(std::remove(p.begin(), p.end(), this), p.end());
+    --net_.subscribers_;
   }
-  bool pop(Sample& out) noexcept override { return ring_.pop(out); }
+  bool pop(Sample& out) noexcept override {
+    if (arrived_ == 0) return false;
+    copy_sample(out, slots_[first_]);
+    first_ = first_ + 1 == cap_ ? 0 : first_ + 1;
+    --arrived_;
+    if (--queued_ == 0) first_ = 0;  // an empty ring restarts at slot 0: the few slots in use stay in cache
+    return true;
+  }
   std::uint64_t dropped() const noexcept override { return dropped_; }
-  /// Queues `s`, written by instance `instance`, if this subscriber wants that instance.
+  /// Queues `s`, written by instance `instance`, if this subscriber wants that instance; it
+  /// arrives at the next deliver().
   void offer(int instance, const Sample& s) noexcept {
     if (instance_ >= 0 && instance != instance_) return;
-    if (!ring_.push(s)) ++dropped_;
+    if (queued_ == cap_) {
+      ++dropped_;
+      ++net_.dropped_;
+      return;
+    }
+    copy_sample_used(slot(queued_++), s);
+    if (!pending_) {
+      pending_ = true;
+      net_.pending_.push_back(this);  // capacity reserved for every subscriber
+    }
+  }
+  /// The samples offered since the last call arrive now.
+  void deliver(std::int64_t arrival_ns) noexcept {
+    for (std::size_t i = arrived_; i < queued_; ++i) slot(i).arrival_ns = arrival_ns;
+    arrived_ = queued_;
+    pending_ = false;
   }
 
  private:
+  Sample& slot(std::size_t i) noexcept {
+    const std::size_t k = first_ + i;
+    return slots_[k < cap_ ? k : k - cap_];
+  }
+
   InProcessNetwork& net_;
   int topic_;
   int instance_;
-  SpscRing<Sample> ring_;
+  std::size_t cap_;
+  std::unique_ptr<Sample[]> slots_;
+  std::size_t first_ = 0;    // oldest queued sample
+  std::size_t queued_ = 0;   // samples in the ring, arrived first
+  std::size_t arrived_ = 0;  // of which arrived (visible to pop)
+  bool pending_ = false;     // listed in the network's pending_
   std::uint64_t dropped_ = 0;
 };
 
@@ -41,19 +78,16 @@ class InProcessPublisher final : public Publisher {
   InProcessPublisher(InProcessNetwork& net, int topic, int instance)
       : net_(net), topic_(topic), instance_(instance) {}
   bool publish(const Sample& s) noexcept override {
-    if (net_.queue_.push(InProcessNetwork::Queued{topic_, instance_, s})) return true;
-    ++dropped_;
-    ++net_.dropped_;
-    return false;
+    for (auto* sub : net_.topics_[static_cast<std::size_t>(topic_)]->subscribers) sub->offer(instance_, s);
+    return true;
   }
-  std::uint64_t dropped() const noexcept override { return dropped_; }
+  std::uint64_t dropped() const noexcept override { return 0; }        // subscribers count their drops
   std::uint64_t write_errors() const noexcept override { return 0; }  // a queued sample is delivered
 
  private:
   InProcessNetwork& net_;
   int topic_;
   int instance_;  // the writer node (TopicSpec::node)
-  std::uint64_t dropped_ = 0;
 };
 
 class InProcessControl final : public ControlChannel {
@@ -107,8 +141,7 @@ class InProcessTransport final : public Transport {
   std::string node_;
 };
 
-InProcessNetwork::InProcessNetwork(std::int64_t latency_ns, std::size_t queue_capacity)
-    : latency_ns_(latency_ns), queue_(queue_capacity) {}
+InProcessNetwork::InProcessNetwork(std::int64_t latency_ns) : latency_ns_(latency_ns) {}
 
 InProcessNetwork::~InProcessNetwork() = default;
 
@@ -128,11 +161,8 @@ int InProcessNetwork::instance_index(const std::string& name) {
 }
 
 void InProcessNetwork::deliver(std::int64_t now_ns) noexcept {
-  Queued q;
-  while (queue_.pop(q)) {
-    q.sample.arrival_ns = now_ns + latency_ns_;
-    for (auto* sub : topics_[static_cast<std::size_t>(q.topic)]->subscribers) sub->offer(q.instance, q.sample);
-  }
+  for (auto* sub : pending_) sub->deliver(now_ns + latency_ns_);
+  pending_.clear();
 }
 
 std::unique_ptr<Transport> InProcessNetwork::transport_for(const std::string& node) {

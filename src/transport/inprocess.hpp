@@ -1,9 +1,10 @@
 // csc-teleop — the in-process transport: every node of a trial in one process on a virtual
-// clock (csc-sim, tests). Samples published are queued until the simulator calls
-// `deliver(now)` (after each node's tick), arriving at `now + latency`. The receiving side
-// then applies the same DelayLine as a DDS node. Topics are keyed like the DDS ones: each
-// sample carries its writer's instance (TopicSpec::node) and reaches only the subscribers
-// whose TopicSpec::instance names that writer (or is empty).
+// clock (csc-sim, tests). A published sample is queued at once in the ring of every subscriber
+// that wants it, pending until the simulator calls `deliver(now)` (after each node's tick): it
+// then arrives at `now + latency`. The receiving side applies the same DelayLine as a DDS
+// node. Topics are keyed like the DDS ones: each sample carries its writer's instance
+// (TopicSpec::node) and reaches only the subscribers whose TopicSpec::instance names that
+// writer (or is empty). One thread drives a network: publishers, deliver and subscribers.
 #pragma once
 
 #include <functional>
@@ -11,7 +12,6 @@
 #include <string>
 #include <vector>
 
-#include "transport/spsc_ring.hpp"
 #include "transport/transport.hpp"
 
 namespace csc::transport {
@@ -20,14 +20,14 @@ namespace csc::transport {
 class InProcessNetwork {
  public:
   /// `latency_ns`: transport latency added to every arrival (0: ideal network).
-  explicit InProcessNetwork(std::int64_t latency_ns = 0, std::size_t queue_capacity = 1 << 14);
+  explicit InProcessNetwork(std::int64_t latency_ns = 0);
   ~InProcessNetwork();
   InProcessNetwork(const InProcessNetwork&) = delete;
   InProcessNetwork& operator=(const InProcessNetwork&) = delete;
 
-  /// Moves every sample published since the last call to the subscribers of its topic.
+  /// Makes every sample published since the last call arrive (visible to pop) at now + latency.
   void deliver(std::int64_t now_ns) noexcept;
-  /// Samples that could not be queued (capacity).
+  /// Samples a subscriber could not queue (its ring full).
   std::uint64_t dropped() const noexcept { return dropped_; }
 
   /// A transport view of this network for one node.
@@ -39,11 +39,6 @@ class InProcessNetwork {
   friend class InProcessSubscriber;
   friend class InProcessControl;
   struct Topic;
-  struct Queued {
-    int topic;
-    int instance;  ///< index of the writer node in instances_
-    Sample sample;
-  };
   int topic_index(const std::string& name);
   /// Index of writer node `name` (interned on first use, off the loop).
   int instance_index(const std::string& name);
@@ -51,7 +46,9 @@ class InProcessNetwork {
   std::int64_t latency_ns_;
   std::vector<std::unique_ptr<Topic>> topics_;
   std::vector<std::string> instances_;  ///< writer node names seen by make_publisher/subscriber
-  SpscRing<Queued> queue_;
+  /// Subscribers holding samples not yet delivered (capacity reserved: never allocates).
+  std::vector<class InProcessSubscriber*> pending_;
+  std::size_t subscribers_ = 0;
   std::uint64_t dropped_ = 0;
   std::vector<class InProcessControl*> controls_;
 };
