@@ -13,8 +13,10 @@ int main(int argc, char** argv) {
   csc::cli::add_trial_args(app, args);
   std::string output;
   double duration = -1;
-  bool plot = true;
-  app.add_option("--output", output, "directory for recordings (default: <output.dir>/sim)");
+  bool plot = true, record = true;
+  auto* output_opt = app.add_option("--output", output, "directory for recordings (default: <output.dir>/sim)");
+  app.add_flag("!--no-record", record, "write no recordings (and no plot): the summary is computed while simulating")
+      ->excludes(output_opt);
   app.add_option("--duration", duration, "simulated time, s (default: trial.duration_s)")->check(CLI::Range(0.0, 1e6));
   app.add_flag("!--no-plot", plot, "do not write the PNG of the run (scripts/plot)");
   std::string json_path;
@@ -33,15 +35,16 @@ int main(int argc, char** argv) {
     return csc::runtime::kExitConfig;
   }
   if (output.empty()) output = trial->output_dir + "/sim";
+  if (!record) output.clear();
   for (const auto& w : trial->report.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   try {
     const auto res = csc::runtime::simulate(*trial, {output, duration, 0});
-    std::printf("%s", csc::runtime::format_trial_summary(*trial, output).c_str());
+    std::printf("%s", csc::runtime::format_trial_summary(*trial, output, 1.0, {}, &res.finals).c_str());
     std::printf("simulated %.3f s (%llu periods) in %.3f s wall: %.1fx real time\n", res.simulated_s,
                 static_cast<unsigned long long>(res.ticks), res.wall_s, res.simulated_s / std::max(res.wall_s, 1e-9));
     for (const auto& r : res.redesigns) std::printf("%s\n", r.c_str());
     for (const auto& f : res.faults) std::printf("safe state: %s\n", f.c_str());
-    if (plot) csc::cli::run_plot_script({CSC_PLOT_SCRIPT, "--", csc::runtime::path_argument(output)});
+    if (plot && record) csc::cli::run_plot_script({CSC_PLOT_SCRIPT, "--", csc::runtime::path_argument(output)});
     const int code = res.faults.empty() ? 0 : csc::runtime::kExitSafeStop;
     if (!json_path.empty()) {
       std::string faults = "[";
@@ -51,7 +54,8 @@ int main(int argc, char** argv) {
                     static_cast<unsigned long long>(res.ticks), res.simulated_s, res.wall_s);
       std::ofstream out(json_path);
       out << csc::runtime::trial_summary_json(*trial, output, 1.0,
-                                              {{"exit_code", std::to_string(code)}, {"faults", faults + "]"}, {"simulation", timing}});
+                                              {{"exit_code", std::to_string(code)}, {"faults", faults + "]"}, {"simulation", timing}},
+                                              &res.finals);
       if (!out) std::fprintf(stderr, "warning: --json %s: writing failed\n", json_path.c_str());
     }
     return code;

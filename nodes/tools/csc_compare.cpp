@@ -128,12 +128,19 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "warning: %s (%s): %s\n", r.label.c_str(), r.trial->id.c_str(), w.c_str());
       r.dir = output + "/" + r.label;
       std::filesystem::remove_all(r.dir);
-      const auto res = runtime::simulate(*r.trial, {r.dir, duration, 0});
+      // The recordings are written; the errors come from the same rows kept in memory.
+      runtime::SimOptions so(r.dir, duration);
+      const runtime::ErrorColumns cols;
+      so.capture = {cols.x_master, cols.f_master, cols.x_slave, cols.f_env};
+      const auto res = runtime::simulate(*r.trial, so);
       r.faults = res.faults;
       for (const auto& f : res.faults) std::fprintf(stderr, "warning: %s run ended in the safe state: %s\n", r.label.c_str(), f.c_str());
-      const runtime::Recording master = runtime::read_recording(r.dir + "/master.csv");
-      const runtime::Recording slave = runtime::read_recording(r.dir + "/slave.csv");
-      r.errors = runtime::tracking_errors(master, slave);
+      auto captured = [&](const std::string& node) -> const runtime::Recording& {
+        for (const auto& c : res.captured)
+          if (c.path == node) return c;
+        throw std::runtime_error("no node " + node);
+      };
+      r.errors = runtime::tracking_errors(captured("master"), captured("slave"));
       r.itae = runtime::itae_parts(r.errors);
     }
 

@@ -6,10 +6,13 @@
 // resolved instead of falling into the overflow bin.
 #pragma once
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <new>
 
 namespace csc::runtime {
 
@@ -19,8 +22,10 @@ class DurationHistogram {
   static constexpr std::size_t kBins = 50000;       ///< bins below the overflow bin
 
   /// `bin_ns` ≥ 1: the histogram resolves values up to kBins × bin_ns.
-  explicit DurationHistogram(std::int64_t bin_ns = kBinNs)
-      : bins_(std::make_unique<std::uint32_t[]>(kBins + 1)), bin_ns_(bin_ns < 1 ? 1 : bin_ns) {}
+  explicit DurationHistogram(std::int64_t bin_ns = kBinNs) : bins_(zeroed_bins()), bin_ns_(bin_ns < 1 ? 1 : bin_ns) {}
+  /// Moves take the bins (a moved-from histogram is only destroyed or assigned to).
+  DurationHistogram(DurationHistogram&&) noexcept = default;
+  DurationHistogram& operator=(DurationHistogram&&) noexcept = default;
   /// Copies allocate: not for the loop (statistics are copied out after it stops).
   DurationHistogram(const DurationHistogram& o) : DurationHistogram() { *this = o; }
   DurationHistogram& operator=(const DurationHistogram& o) {
@@ -80,6 +85,7 @@ class DurationHistogram {
     if (o.max_ > max_) max_ = o.max_;
   }
   void reset() noexcept {
+    if (count_ == 0) return;  // every bin is still 0 (their sum is count_): leave the pages untouched
     std::fill(bins_.get(), bins_.get() + kBins + 1, 0u);
     count_ = 0;
     sum_ = 0;
@@ -87,7 +93,18 @@ class DurationHistogram {
   }
 
  private:
-  std::unique_ptr<std::uint32_t[]> bins_;
+  // The bins come from the kernel's zero pages: only the pages of bins in use are ever touched
+  // (a simulation builds dozens of histograms per run; clearing 200 kB each cost more than it).
+  static constexpr std::size_t kBytes = (kBins + 1) * sizeof(std::uint32_t);
+  struct Unmap {
+    void operator()(std::uint32_t* p) const noexcept { munmap(p, kBytes); }
+  };
+  static std::uint32_t* zeroed_bins() {
+    void* p = mmap(nullptr, kBytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    return static_cast<std::uint32_t*>(p);
+  }
+  std::unique_ptr<std::uint32_t[], Unmap> bins_;
   std::int64_t bin_ns_ = kBinNs;
   std::uint64_t count_ = 0;
   double sum_ = 0;

@@ -61,7 +61,7 @@ Recorder::Recorder(const std::string& path, std::vector<std::string> columns, st
   std::size_t rows = 2;
   while (rows < ring_rows) rows <<= 1;
   mask_ = rows - 1;
-  slots_ = std::make_unique<double[]>(rows * stride_);
+  slots_ = std::make_unique_for_overwrite<double[]>(rows * stride_);  // written before read
   fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
   if (fd_ < 0) throw std::runtime_error("cannot create recording " + path + ": " + std::strerror(errno));
   out_.resize(kWriteBytes + formatter_.max_row_chars() + 1);

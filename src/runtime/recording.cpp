@@ -16,19 +16,10 @@ int Recording::column(const std::string& name) const {
 
 double Recording::final_mean(const std::string& name, double window_s) const {
   const int c = column(name), t = column("t_s");
-  if (c < 0 || t < 0 || rows() == 0) return std::nan("");
+  if (c < 0 || t < 0) return std::nan("");
   const auto& tt = data[static_cast<std::size_t>(t)];
   const auto& v = data[static_cast<std::size_t>(c)];
-  const double t_end = tt.back();
-  double sum = 0;
-  std::size_t n = 0;
-  for (std::size_t i = tt.size(); i-- > 0 && tt[i] >= t_end - window_s;) {
-    if (std::isfinite(v[i])) {
-      sum += v[i];
-      ++n;
-    }
-  }
-  return n ? sum / static_cast<double>(n) : std::nan("");
+  return window_mean(rows(), [&](std::size_t i) { return tt[i]; }, [&](std::size_t i) { return v[i]; }, window_s);
 }
 
 double Recording::at(const std::string& name, double t_s) const {

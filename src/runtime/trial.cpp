@@ -393,10 +393,14 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
                      {"csc-launch: one process per node, or one per host for the nodes with equal network settings "
                       "(they share a DDS participant); a node's `process:` key overrides"}) == "per_host";
   }
-  if (auto o = top.optional_section("output", {"where recordings go"}))
+  t->output_dir = "runs/" + t->id;
+  if (auto o = top.optional_section("output", {"where recordings go"})) {
     t->output_dir = o->path_or("dir", "runs/" + t->id, {"directory of recordings and summaries"});
-  else
-    t->output_dir = "runs/" + t->id;
+    t->record_every = static_cast<std::uint32_t>(o->integer_or(
+        "record_every", 1,
+        {"periods", 1, 1e6, false,
+         "a recorded row every this many periods from the start (csc-sim and the nodes; 1: every period)"}));
+  }
 
   // nodes:
   const config::Section nodes = top.section("nodes", {"one map per role"});
@@ -462,6 +466,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     n.spec.role = r.role;
     n.spec.index = index++;
     n.spec.period_ns = t->period_ns;
+    n.spec.record_every = t->record_every;
     n.spec.safety = t->safety;
     for (const auto& ip : r.inputs) {
       InputPortSpec in;

@@ -77,6 +77,7 @@ struct Trial {
   /// equal network settings); a node's `process:` key names its group explicitly.
   std::vector<ProcessGroup> processes;
   std::string output_dir;            ///< recordings and summaries (deployment, not fingerprinted)
+  std::uint32_t record_every = 1;    ///< output.record_every: a recorded row every this many periods
   std::uint64_t fingerprint = 0;     ///< hash of control parameters, gains, rate, links, safety
   std::string canonical;             ///< the text hashed into the fingerprint
   config::Schema schema;             ///< every key read, for the config reference

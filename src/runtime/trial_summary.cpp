@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "config/section.hpp"
 #include "runtime/recording.hpp"
@@ -19,42 +20,47 @@ std::string num(double v, const char* fmt = "%.5g") {
   return b;
 }
 std::string pad(const std::string& s, std::size_t w) { return s.size() >= w ? s : s + std::string(w - s.size(), ' '); }
-// Headline signals every architecture's laws record under these names (the table and the JSON).
-constexpr const char* headline[] = {"x_op", "F_m", "x_m1", "s_m", "F_r", "x_s1", "s_s", "F_e"};
+// A node's finals: from `finals` when there, else from its recording (nullopt: none).
+std::optional<NodeFinals> finals_of(const std::string& node, const std::string& csv, double window_s,
+                                    const TrialFinals* finals) {
+  if (finals)
+    if (auto f = finals->find(node); f != finals->end()) return f->second;
+  if (!std::filesystem::exists(csv)) return std::nullopt;
+  return node_finals(read_recording(csv), window_s);
+}
 }  // namespace
 
 std::string format_trial_summary(const Trial& trial, const std::string& dir, double window_s,
-                                 const std::map<std::string, std::string>& elsewhere) {
+                                 const std::map<std::string, std::string>& elsewhere, const TrialFinals* finals) {
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "trial %s (%s), fingerprint %s, recordings in %s\n", trial.id.c_str(),
-                trial.arch->name().c_str(), fingerprint_hex(trial.fingerprint).c_str(), dir.c_str());
+  std::snprintf(line, sizeof line, "trial %s (%s), fingerprint %s, %s%s\n", trial.id.c_str(), trial.arch->name().c_str(),
+                fingerprint_hex(trial.fingerprint).c_str(), dir.empty() ? "not recorded" : "recordings in ", dir.c_str());
   out += line;
   out += "steady state (mean of the last " + num(window_s, "%g") + " s):\n";
   out += "  " + pad("node", 10);
-  for (const char* h : headline) out += pad(h, 11);
+  for (const char* h : kHeadlineSignals) out += pad(h, 11);
   out += "\n";
   for (const auto& n : trial.nodes) {
     out += "  " + pad(n.name, 10);
-    const std::string path = dir + "/" + n.name + ".csv";
     if (auto e = elsewhere.find(n.name); e != elsewhere.end()) {
       out += e->second + "\n";
       continue;
     }
-    if (!std::filesystem::exists(path)) {
-      out += "(no recording)\n";
-      continue;
-    }
     try {
-      const Recording r = read_recording(path);
-      for (const char* h : headline) {
+      const std::optional<NodeFinals> f = finals_of(n.name, dir + "/" + n.name + ".csv", window_s, finals);
+      if (!f) {
+        out += "(no recording)\n";
+        continue;
+      }
+      for (const char* h : kHeadlineSignals) {
         // One value, or one per joint (x_s1_j1/x_s1_j2/... of multi-DOF architectures).
         std::string v;
-        if (r.column(h) >= 0) {
-          v = num(r.final_mean(h, window_s));
+        if (const int i = f->find(h); i >= 0) {
+          v = num(f->means[static_cast<std::size_t>(i)]);
         } else {
-          for (int j = 1; r.column(std::string(h) + "_j" + std::to_string(j)) >= 0; ++j)
-            v += (j > 1 ? "/" : "") + num(r.final_mean(std::string(h) + "_j" + std::to_string(j), window_s));
+          for (int j = 1, k; (k = f->find(std::string(h) + "_j" + std::to_string(j))) >= 0; ++j)
+            v += (j > 1 ? "/" : "") + num(f->means[static_cast<std::size_t>(k)]);
         }
         out += pad(v, 11) + (v.size() >= 11 ? " " : "");
       }
@@ -64,7 +70,7 @@ std::string format_trial_summary(const Trial& trial, const std::string& dir, dou
     out += "\n";
   }
   bool any = false;
-  for (const auto& n : trial.nodes) any = any || std::filesystem::exists(dir + "/" + n.name + ".summary.yaml");
+  for (const auto& n : trial.nodes) any = any || (!dir.empty() && std::filesystem::exists(dir + "/" + n.name + ".summary.yaml"));
   if (!any) return out;
   out += "loop and links:\n  " + pad("node", 10) + pad("exit", 6) + pad("ticks", 8) + pad("rate Hz", 10) +
          pad("err p50 us", 12) + pad("p99 us", 9) + pad("max us", 10) + pad("overruns", 15) + pad(">1ms", 6) +
@@ -191,7 +197,7 @@ std::string to_json(const YAML::Node& n) {
 }  // namespace
 
 std::string trial_summary_json(const Trial& trial, const std::string& dir, double window_s,
-                               const std::map<std::string, std::string>& extra) {
+                               const std::map<std::string, std::string>& extra, const TrialFinals* finals) {
   std::string o = "{";
   o += "\"trial\":" + json_string(trial.id);
   o += ",\"architecture\":" + json_string(trial.arch->name());
@@ -214,24 +220,15 @@ std::string trial_summary_json(const Trial& trial, const std::string& dir, doubl
       }
     }
     o += "\"summary\":" + s + ",\"final\":";
-    const std::string csv = dir + "/" + n.name + ".csv";
-    if (!std::filesystem::exists(csv)) {
-      o += "null}";
-      continue;
-    }
     std::string f = "{";
     try {
-      const Recording r = read_recording(csv);
-      bool first = true;
-      auto add = [&](const std::string& name) {
-        f += (first ? "" : ",") + json_string(name) + ":" + json_number(r.final_mean(name, window_s));
-        first = false;
-      };
-      for (const char* h : headline) {
-        if (r.column(h) >= 0) add(h);
-        for (int j = 1; r.column(std::string(h) + "_j" + std::to_string(j)) >= 0; ++j)
-          add(std::string(h) + "_j" + std::to_string(j));
+      const std::optional<NodeFinals> nf = finals_of(n.name, dir + "/" + n.name + ".csv", window_s, finals);
+      if (!nf) {
+        o += "null}";
+        continue;
       }
+      for (std::size_t i = 0; i < nf->names.size(); ++i)
+        f += (i ? "," : "") + json_string(nf->names[i]) + ":" + json_number(nf->means[i]);
       f += "}";
     } catch (const std::exception& e) {
       f = "{\"unreadable\":" + json_string(e.what()) + "}";

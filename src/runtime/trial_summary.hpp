@@ -4,6 +4,7 @@
 #include <map>
 #include <string>
 
+#include "runtime/steady_state.hpp"
 #include "runtime/trial.hpp"
 
 namespace csc::runtime {
@@ -11,16 +12,20 @@ namespace csc::runtime {
 /// Steady state (means over the last `window_s` of the recordings in `dir`) of every node's
 /// headline signals, and — when node summaries (*.summary.yaml) exist — their loop and
 /// latency statistics. Missing files are reported in the table, not thrown. Nodes in
-/// `elsewhere` ran on another machine: their row is that text (e.g. their last status).
+/// `elsewhere` ran on another machine: their row is that text (e.g. their last status). A node
+/// in `finals` (computed while simulating, the same numbers) is not read from its recording;
+/// `dir` "" says the run was not recorded.
 std::string format_trial_summary(const Trial& trial, const std::string& dir, double window_s = 1.0,
-                                 const std::map<std::string, std::string>& elsewhere = {});
+                                 const std::map<std::string, std::string>& elsewhere = {},
+                                 const TrialFinals* finals = nullptr);
 
 /// The same for scripts, as one JSON object: {"trial", "architecture", "fingerprint",
 /// "output_dir", "nodes": {name: {"summary": <its *.summary.yaml as JSON, null if missing>,
 /// "final": {signal: mean over the last window_s, …}}}}. Numbers stay numbers, `.nan`/`.inf`
 /// become null; `extra` members (already JSON) are added at the top level.
 std::string trial_summary_json(const Trial& trial, const std::string& dir, double window_s = 1.0,
-                               const std::map<std::string, std::string>& extra = {});
+                               const std::map<std::string, std::string>& extra = {},
+                               const TrialFinals* finals = nullptr);
 
 /// JSON string literal of `s` (quotes, backslashes and control characters escaped).
 std::string json_string(const std::string& s);

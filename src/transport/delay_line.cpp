@@ -7,7 +7,7 @@ namespace csc::transport {
 DelayLine::DelayLine(DelayProfile profile, std::size_t capacity)
     : profile_(std::move(profile)),
       rng_(profile_.seed),
-      buf_(std::make_unique<Pending[]>(capacity < 2 ? 2 : capacity)),
+      buf_(uninitialized_array<Pending>(capacity < 2 ? 2 : capacity)),
       cap_(capacity < 2 ? 2 : capacity) {
   if (profile_.base == DelayProfile::Base::Constant && profile_.jitter == DelayProfile::Jitter::None)
     fixed_delay_ns_ = delay_ns(0);

@@ -65,7 +65,7 @@ class DelayLine {
   /// A constant delay without jitter, ns, as delay_ns computes it; -1: computed per sample.
   std::int64_t fixed_delay_ns_ = -1;
   DelayRandom rng_;
-  std::unique_ptr<Pending[]> buf_;
+  std::unique_ptr<Pending[], FreeDeleter<Pending>> buf_;  // slots written before they are read
   std::size_t cap_;
   std::size_t head_ = 0, size_ = 0;
   std::int64_t t0_ns_ = 0;

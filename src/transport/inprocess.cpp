@@ -13,7 +13,7 @@ class InProcessSubscriber final : public Subscriber {
  public:
   /// `instance`: the writer whose samples this subscriber receives, −1: every writer.
   InProcessSubscriber(InProcessNetwork& net, int topic, int instance, std::size_t cap)
-      : net_(net), topic_(topic), instance_(instance), cap_(cap < 1 ? 1 : cap), slots_(std::make_unique<Sample[]>(cap_)) {
+      : net_(net), topic_(topic), instance_(instance), cap_(cap < 1 ? 1 : cap), slots_(uninitialized_array<Sample>(cap_)) {
     net_.topics_[static_cast<std::size_t>(topic_)]->subscribers.push_back(this);
     net_.pending_.reserve(++net_.subscribers_);
   }
@@ -65,7 +65,7 @@ class InProcessSubscriber final : public Subscriber {
   int topic_;
   int instance_;
   std::size_t cap_;
-  std::unique_ptr<Sample[]> slots_;
+  std::unique_ptr<Sample[], FreeDeleter<Sample>> slots_;  // written before read
   std::size_t first_ = 0;    // oldest queued sample
   std::size_t queued_ = 0;   // samples in the ring, arrived first
   std::size_t arrived_ = 0;  // of which arrived (visible to pop)

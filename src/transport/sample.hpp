@@ -7,6 +7,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <type_traits>
 
 namespace csc::transport {
 
@@ -34,6 +38,21 @@ struct Sample {
   std::uint16_t n_extra = 0;    ///< number of extra values after the primary ones (full states)
   double v[kMaxValues] = {};    ///< primary values then extra values
 };
+
+/// Storage for `count` plain items, not initialised: rings of samples are mostly never touched
+/// (a simulator builds dozens per run; zeroing megabytes of slots cost more than the run).
+/// Every slot is written before it is read. malloc creates such implicit-lifetime objects.
+template <class T>
+struct FreeDeleter {
+  void operator()(T* p) const noexcept { std::free(p); }
+};
+template <class T>
+std::unique_ptr<T[], FreeDeleter<T>> uninitialized_array(std::size_t count) {
+  static_assert(std::is_trivially_copyable_v<T> && std::is_trivially_destructible_v<T>, "plain data only");
+  void* p = std::malloc(count * sizeof(T));
+  if (!p) throw std::bad_alloc();
+  return std::unique_ptr<T[], FreeDeleter<T>>(static_cast<T*>(p));
+}
 
 /// Values `s` carries: n + n_extra, at most kMaxValues (a malformed count reads no further).
 inline std::size_t used_values(const Sample& s) noexcept {
