@@ -52,6 +52,8 @@ int main(int argc, char** argv) {
   app.add_option("--algorithm", algorithm, "NLopt algorithm: sbplx (default), cobyla (local), crs2, isres (global, seeded)");
   app.add_option("--max-evals", opt.max_evals, "simulations the optimizer may run (default 100)")->check(CLI::Range(1, 1000000));
   app.add_option("--seed", opt.seed, "random seed of the global algorithms (default 1)");
+  app.add_option("--jobs", opt.jobs, "candidates simulated at once (default 0: one per core; the result is the same)")
+      ->check(CLI::Range(0, 1024));
   app.add_option("--population", opt.population, "population of crs2/isres (default: NLopt's)")->check(CLI::Range(0, 100000));
   app.add_option("--initial-step", opt.initial_step, "first step of the local algorithms, as a fraction of each range (default 0.1)")
       ->check(CLI::Range(1e-9, 1.0));

@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <mutex>
 
 namespace csc::design {
 
@@ -99,6 +100,10 @@ std::string g6(double v) {
 }  // namespace
 
 LmiResult solve_lmi(const LmiProblem& prob, const LmiOptions& opt) {
+  // DSDP keeps global state (its event log): one solve at a time (csc-tune designs candidates
+  // on several threads).
+  static std::mutex dsdp;
+  const std::lock_guard<std::mutex> one_at_a_time(dsdp);
   const std::size_t nv = prob.variable_sizes.size();
   if (nv == 0) throw DesignError("LMI: no variables");
   if (prob.variable_names.size() != nv) throw DesignError("LMI: one name per variable expected");

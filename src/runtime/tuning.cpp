@@ -14,6 +14,8 @@
 #include <memory>
 #include <set>
 #include <stdexcept>
+#include <thread>
+#include <atomic>
 
 #include "config/section.hpp"
 #include "config/value.hpp"
@@ -167,28 +169,6 @@ const char* describe(nlopt::result r) {
   }
 }
 
-/// A private directory for the recordings of the evaluations, removed at the end.
-class ScratchDir {
- public:
-  explicit ScratchDir(const std::string& base) {
-    const std::filesystem::path root = base.empty() ? std::filesystem::temp_directory_path() : std::filesystem::path(base);
-    std::filesystem::create_directories(root);
-    std::string t = (root / "csc-tune-XXXXXX").string();
-    if (!mkdtemp(t.data())) throw std::runtime_error("cannot create a temporary directory under " + root.string());
-    path_ = t;
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
-
 TuneEvaluation penalized(double objective, std::string reason) {
   TuneEvaluation e;
   e.objective = objective;
@@ -197,9 +177,10 @@ TuneEvaluation penalized(double objective, std::string reason) {
   return e;
 }
 
-/// One evaluation into `dir`.
-TuneEvaluation evaluate_in(const std::string& path, std::vector<std::string> overrides, const TuneOptions& o,
-                           const std::string& dir, bool strict) {
+/// One evaluation: loads the candidate, rejects it or simulates it without recordings (the
+/// ITAE's columns are kept in memory) and integrates the ITAE. Thread-safe (candidates are
+/// evaluated concurrently).
+TuneEvaluation evaluate_in(const std::string& path, std::vector<std::string> overrides, const TuneOptions& o, bool strict) {
   overrides.push_back(kAllowUnstable);
   std::unique_ptr<Trial> trial;
   try {
@@ -225,18 +206,16 @@ TuneEvaluation evaluate_in(const std::string& path, std::vector<std::string> ove
                      "true delayed loop unstable (spectral abscissa " + g6(r.spectral_abscissa) + " 1/s)");
   }
   SimOptions so;
-  so.output_dir = dir;
+  so.capture = {o.columns.time, o.columns.x_master, o.columns.f_master, o.columns.x_slave, o.columns.f_env};
   const SimResult res = simulate(*trial, so);
   if (!res.faults.empty()) {
     std::string f;
     for (const auto& s : res.faults) f += (f.empty() ? "" : "; ") + s;
     return penalized(2 * o.penalty, "simulation ended in the safe state: " + f);
   }
-  std::vector<Recording> recs;
-  for (const auto& p : res.recordings) recs.push_back(read_recording(p));
   TuneEvaluation e;
   try {
-    e.itae = itae_from_recordings(recs, o.columns);
+    e.itae = itae_from_recordings(res.captured, o.columns);
   } catch (const std::invalid_argument& ex) {  // non-finite samples: the run diverged
     return penalized(2 * o.penalty, std::string("simulation diverged: ") + ex.what());
   }
@@ -329,26 +308,13 @@ double initial_value(const config::Value& tree, const config::Schema& schema, co
 
 TuneEvaluation evaluate_objective(const std::string& trial_path, const std::vector<std::string>& overrides,
                                   const TuneOptions& options, bool strict) {
-  ScratchDir dir(options.work_dir);
-  return evaluate_in(trial_path, overrides, options, dir.path(), strict);
+  return evaluate_in(trial_path, overrides, options, strict);
 }
 
 // ---------------------------------------------------------------------------------------
 // The tuner
 
 namespace {
-
-struct Context {
-  const std::string* path = nullptr;
-  std::vector<std::string> base;       // caller's overrides + gains the file lacks
-  const std::vector<TunedParam>* params = nullptr;
-  const TuneOptions* opt = nullptr;
-  std::string dir;
-  std::map<std::vector<double>, TuneEvaluation> cache;
-  std::vector<TuneEvaluation> history;
-  int calls = 0;
-  std::exception_ptr error;
-};
 
 std::vector<double> denormalise(const std::vector<TunedParam>& ps, const double* u) {
   std::vector<double> x(ps.size());
@@ -365,30 +331,185 @@ std::vector<std::string> value_overrides(const std::vector<TunedParam>& ps, cons
   return o;
 }
 
-double objective(unsigned n, const double* u, double* grad, void* data) {
-  auto* c = static_cast<Context*>(data);
-  (void)n;
-  (void)grad;  // derivative-free algorithms only
-  ++c->calls;
-  try {
-    const std::vector<double> x = denormalise(*c->params, u);
-    auto it = c->cache.find(x);
-    if (it != c->cache.end()) return it->second.objective;
-    std::vector<std::string> ov = c->base;
-    for (auto& s : value_overrides(*c->params, x)) ov.push_back(std::move(s));
-    TuneEvaluation e = evaluate_in(*c->path, ov, *c->opt, c->dir, false);
-    e.index = static_cast<int>(c->history.size()) + 1;
-    e.values = x;
-    c->history.push_back(e);
-    c->cache.emplace(x, e);
-    if (c->opt->progress) c->opt->progress(e);
-    return e.objective;
-  } catch (...) {
-    // I/O and internal errors end the run; they are rethrown after NLopt returns.
-    c->error = std::current_exception();
-    throw nlopt::forced_stop();
+// NLopt asks for one point at a time, yet the next points it asks often do not depend on the
+// value just returned (a generation of ISRES, CRS2's initial population, a simplex's
+// vertices). So after a point never evaluated, a run goes on speculatively: it answers
+// kSpeculative ("bad") and collects the new points asked, up to `batch_`; then they are
+// evaluated concurrently and NLopt runs again from the start, same seed. Evaluated points are
+// answered from memory: up to its first new point a run is the run on true values. The run
+// that asks nothing new is the result — the points, history and optimum of one serial run,
+// whatever the number of threads; speculated points the true run never asks only cost time.
+// With one thread a new point is evaluated when asked (no speculation, one run).
+constexpr double kSpeculative = 1e300;
+constexpr std::size_t kMaxBatch = 256;
+
+class Search {
+ public:
+  Search(const std::string& path, std::vector<std::string> base, const std::vector<TunedParam>& params,
+         const TuneOptions& o, const TuneEvaluation* start)
+      : path_(path), base_(std::move(base)), params_(params), o_(o) {
+    jobs_ = o.jobs > 0 ? static_cast<std::size_t>(o.jobs) : std::max(1u, std::thread::hardware_concurrency());
+    batch_ = jobs_ > 1 ? jobs_ : 1;
+    if (start) {  // the start is evaluated already; asked, it is no new evaluation
+      evaluated_.emplace(start->values, Point{*start, nullptr});
+      start_ = start->values;
+    }
   }
-}
+
+  /// Runs NLopt to its end from u0 (normalised coordinates).
+  void run(const std::vector<double>& u0) {
+    while (true) {
+      const std::vector<std::vector<double>> previous = std::move(wanted_);
+      replay(u0);
+      adapt_batch(previous);
+      if (!speculating_) return;
+      evaluate_wanted();
+    }
+  }
+
+  std::vector<TuneEvaluation> history;  ///< the true run's evaluations, in order
+  int calls = 0;                        ///< the true run's objective calls
+  std::string stop_reason;
+
+ private:
+  struct Point {
+    TuneEvaluation e;
+    std::exception_ptr error;  // I/O or internal error: ends the tuning if the true run asks it
+  };
+
+  /// One NLopt run from the start.
+  void replay(const std::vector<double>& u0) {
+    history.clear();
+    seen_.clear();
+    if (!start_.empty()) seen_.insert(start_);
+    calls = 0;
+    speculating_ = false;
+    wanted_.clear();
+    error_ = nullptr;
+    const auto n = static_cast<unsigned>(params_.size());
+    nlopt::opt opt(to_nlopt(o_.algorithm), n);
+    opt.set_lower_bounds(std::vector<double>(n, 0.0));
+    opt.set_upper_bounds(std::vector<double>(n, 1.0));
+    opt.set_min_objective(objective, this);
+    opt.set_maxeval(o_.max_evals);
+    opt.set_xtol_abs(o_.xtol);
+    opt.set_ftol_rel(o_.ftol_rel);
+    if (!is_global(o_.algorithm)) opt.set_initial_step(o_.initial_step);
+    if (o_.population > 0) opt.set_population(static_cast<unsigned>(o_.population));
+    nlopt::srand(o_.seed);
+    std::vector<double> u = u0;
+    double fmin = 0;
+    try {
+      stop_reason = describe(opt.optimize(u, fmin));
+    } catch (const nlopt::roundoff_limited&) {
+      stop_reason = "roundoff limited";
+    } catch (const nlopt::forced_stop&) {
+      if (error_) std::rethrow_exception(error_);
+      stop_reason = "forced stop";
+    } catch (const std::exception& e) {
+      if (error_) std::rethrow_exception(error_);
+      if (speculating_) return;  // NLopt choked on the speculative answers: the true run may not
+      throw std::runtime_error(std::string("NLopt ") + nlopt_name(o_.algorithm) + ": " + e.what());
+    }
+    if (error_) std::rethrow_exception(error_);
+  }
+
+  static double objective(unsigned, const double* u, double*, void* data) {
+    auto* s = static_cast<Search*>(data);
+    try {
+      return s->answer(denormalise(s->params_, u));
+    } catch (const nlopt::forced_stop&) {
+      throw;
+    } catch (...) {
+      // I/O and internal errors end the run; they are rethrown after NLopt returns.
+      s->error_ = std::current_exception();
+      throw nlopt::forced_stop();
+    }
+  }
+
+  double answer(const std::vector<double>& x) {
+    if (!speculating_) {
+      ++calls;
+      auto it = evaluated_.find(x);
+      if (it == evaluated_.end() && batch_ <= 1) it = evaluated_.emplace(x, Point{evaluate(x), nullptr}).first;
+      if (it != evaluated_.end()) {
+        if (it->second.error) std::rethrow_exception(it->second.error);
+        if (seen_.insert(x).second) record(x, it->second.e);
+        return it->second.e.objective;
+      }
+      speculating_ = true;
+    }
+    if (auto it = evaluated_.find(x); it != evaluated_.end() && !it->second.error) return it->second.e.objective;
+    if (std::find(wanted_.begin(), wanted_.end(), x) == wanted_.end()) wanted_.push_back(x);
+    if (wanted_.size() >= batch_) throw nlopt::forced_stop();
+    return kSpeculative;
+  }
+
+  void record(const std::vector<double>& x, TuneEvaluation e) {
+    e.index = static_cast<int>(history.size()) + 1;
+    e.values = x;
+    history.push_back(std::move(e));
+    if (history.size() > reported_) {  // each evaluation reported once, in the true order
+      reported_ = history.size();
+      if (o_.progress) o_.progress(history.back());
+    }
+  }
+
+  TuneEvaluation evaluate(const std::vector<double>& x) const {
+    std::vector<std::string> ov = base_;
+    for (auto& s : value_overrides(params_, x)) ov.push_back(std::move(s));
+    return evaluate_in(path_, ov, o_, false);
+  }
+
+  /// The speculated points, `jobs_` at a time; results keyed by point (deterministic).
+  void evaluate_wanted() {
+    std::vector<Point> out(wanted_.size());
+    std::atomic<std::size_t> next{0};
+    auto work = [&] {
+      for (std::size_t i; (i = next.fetch_add(1)) < wanted_.size();) {
+        try {
+          out[i].e = evaluate(wanted_[i]);
+        } catch (...) {
+          out[i].error = std::current_exception();
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (std::size_t k = 1; k < std::min(jobs_, wanted_.size()); ++k) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    for (std::size_t i = 0; i < wanted_.size(); ++i) evaluated_.emplace(wanted_[i], std::move(out[i]));
+  }
+
+  /// Speculate further while every speculated point is used; at the first that is not (the
+  /// end of a generation, a step that needed the value) keep the batch at the run that was
+  /// used (speed only: the result does not depend on it).
+  void adapt_batch(const std::vector<std::vector<double>>& previous) {
+    if (jobs_ <= 1 || previous.empty()) return;
+    std::size_t used = 0;
+    for (const auto& x : previous) used += seen_.count(x);
+    if (used < previous.size()) {
+      batch_ = std::max(jobs_, (used + jobs_ - 1) / jobs_ * jobs_);
+      batch_settled_ = true;
+    } else if (!batch_settled_) {
+      batch_ = std::min(2 * batch_, kMaxBatch);
+    }
+  }
+
+  const std::string& path_;
+  std::vector<std::string> base_;  // caller's overrides + gains the file lacks
+  const std::vector<TunedParam>& params_;
+  const TuneOptions& o_;
+  std::size_t jobs_ = 1, batch_ = 1;
+  bool batch_settled_ = false;
+  std::map<std::vector<double>, Point> evaluated_;  // every point simulated so far
+  std::vector<double> start_;
+  std::set<std::vector<double>> seen_;              // points the current run asked (true part)
+  std::vector<std::vector<double>> wanted_;         // new points the current run asked
+  bool speculating_ = false;
+  std::size_t reported_ = 0;
+  std::exception_ptr error_;
+};
 
 void yaml_eval(std::string& y, const char* key, const TuneEvaluation& e, const std::vector<TunedParam>& ps) {
   y += std::string("  ") + key + ":\n";
@@ -533,56 +654,25 @@ TuneResult tune(const std::string& trial_path, const std::vector<std::string>& o
   }
   for (auto& t : R.params) t.initial_outside_bounds = t.initial < t.lower || t.initial > t.upper;
 
-  ScratchDir dir(o.work_dir);
   // Before: the trial as given (in gains mode with its designed gains written out, which
   // reproduces the solved design exactly: %.17g round-trips).
-  R.before = evaluate_in(trial_path, base, o, dir.path(), true);
+  R.before = evaluate_in(trial_path, base, o, true);
   R.before.index = 0;
   for (const auto& t : R.params) R.before.values.push_back(t.initial);
   if (o.progress) o.progress(R.before);
 
-  Context c;
-  c.path = &trial_path;
-  c.base = base;
-  c.params = &R.params;
-  c.opt = &o;
-  c.dir = dir.path();
   const bool start_inside = std::none_of(R.params.begin(), R.params.end(), [](const TunedParam& t) { return t.initial_outside_bounds; });
-  if (start_inside) c.cache.emplace(R.before.values, R.before);
-
-  const unsigned n = static_cast<unsigned>(R.params.size());
-  nlopt::opt opt(to_nlopt(o.algorithm), n);
-  opt.set_lower_bounds(std::vector<double>(n, 0.0));
-  opt.set_upper_bounds(std::vector<double>(n, 1.0));
-  opt.set_min_objective(objective, &c);
-  opt.set_maxeval(o.max_evals);
-  opt.set_xtol_abs(o.xtol);
-  opt.set_ftol_rel(o.ftol_rel);
-  if (!is_global(o.algorithm)) opt.set_initial_step(o.initial_step);
-  if (o.population > 0) opt.set_population(static_cast<unsigned>(o.population));
-  nlopt::srand(o.seed);
-  std::vector<double> u(n);
-  for (unsigned i = 0; i < n; ++i) {
+  Search search(trial_path, base, R.params, o, start_inside ? &R.before : nullptr);
+  std::vector<double> u(R.params.size());
+  for (std::size_t i = 0; i < u.size(); ++i) {
     const auto& t = R.params[i];
     u[i] = std::clamp((t.initial - t.lower) / (t.upper - t.lower), 0.0, 1.0);
   }
-  double fmin = 0;
-  try {
-    R.stop_reason = describe(opt.optimize(u, fmin));
-  } catch (const nlopt::roundoff_limited&) {
-    R.stop_reason = "roundoff limited";
-  } catch (const nlopt::forced_stop&) {
-    if (c.error) std::rethrow_exception(c.error);
-    R.stop_reason = "forced stop";
-  } catch (const std::exception& e) {
-    if (c.error) std::rethrow_exception(c.error);
-    throw std::runtime_error(std::string("NLopt ") + nlopt_name(o.algorithm) + ": " + e.what());
-  }
-  if (c.error) std::rethrow_exception(c.error);
-
-  R.history = std::move(c.history);
+  search.run(u);
+  R.stop_reason = search.stop_reason;
+  R.history = std::move(search.history);
   R.evaluations = static_cast<int>(R.history.size());
-  R.optimizer_calls = c.calls;
+  R.optimizer_calls = search.calls;
   for (const auto& e : R.history) R.penalized += e.penalized ? 1 : 0;
   // The best candidate within the bounds; the start counts when it lies within them.
   const TuneEvaluation* best = start_inside ? &R.before : nullptr;

@@ -14,10 +14,11 @@
 // Every evaluation loads the trial with the overrides and the candidate values, rejects
 // designs that cannot be solved or whose true delayed loop is unstable (a penalty, graded
 // by the spectral abscissa so the optimizer is pushed back towards stability), runs
-// runtime::simulate into a private temporary directory and integrates the ITAE from the
-// recordings with runtime/itae.hpp (exact for the piecewise-linear interpolant of the
-// samples). Nothing else is written: the caller (csc-tune) writes the tuned trial and the
-// report returned here.
+// runtime::simulate without recordings (the error signals kept in memory) and integrates the
+// ITAE with runtime/itae.hpp (exact for the piecewise-linear interpolant of the samples).
+// Candidates are simulated on several cores at once (TuneOptions::jobs), the result the same
+// as with one. Nothing is written: the caller (csc-tune) writes the tuned trial and the report
+// returned here.
 #pragma once
 
 #include <cstdint>
@@ -97,7 +98,9 @@ struct TuneOptions {
   double gain_span = 1.0;
   double gain_floor = 1e-2;
   ErrorColumns columns;
-  std::string work_dir;          ///< where the temporary recordings go ("": the system's temp dir)
+  /// Candidates simulated at once (0: the machine's cores). The result does not depend on it:
+  /// the same seed gives the same evaluations, history and optimum with any number.
+  int jobs = 0;
   /// Called after every evaluation (progress output); may be empty.
   std::function<void(const TuneEvaluation&)> progress;
 };
@@ -141,8 +144,7 @@ struct TuneResult {
 /// minimising the ITAE of runtime::simulate over trial.duration_s. Throws config::ConfigError
 /// when the trial as given does not load, a parameter path names no numeric key of the trial
 /// (or no gain of the architecture), bounds are empty or reversed, a parameter is repeated, or
-/// no parameter is given; std::runtime_error on I/O problems. Writes nothing but temporary
-/// recordings (removed before returning).
+/// no parameter is given; std::runtime_error on I/O problems. Writes nothing.
 TuneResult tune(const std::string& trial_path, const std::vector<std::string>& overrides,
                 const std::vector<TuneParam>& params, const TuneOptions& options);
 

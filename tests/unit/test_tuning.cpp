@@ -255,6 +255,46 @@ TEST(Tuning, SameSeedSameRunOtherSeedOtherRun) {
   EXPECT_TRUE(differs) << "another seed must give another search";
 }
 
+TEST(Tuning, ParallelCandidatesGiveTheSerialResult) {
+  // Candidates are simulated on several threads; whatever their number, the run is the serial
+  // one (one thread: each candidate simulated when NLopt asks for it): the same evaluations in
+  // the same order, the same optimum, report and tuned file, progress in the same order.
+  const std::vector<runtime::TuneParam> params{runtime::parse_tune_param("design.p=0.5:5"),
+                                               runtime::parse_tune_param("design.q=1:20")};
+  const std::string file = test::source_path("config/ch6_tune_example.yaml");
+  const std::vector<std::string> ov{"trial.duration_s=1"};
+  // ISRES over two generations and a half (population 60), CRS2 past its initial population.
+  for (auto [alg, evals] : {std::pair{runtime::TuneAlgorithm::Isres, 150}, std::pair{runtime::TuneAlgorithm::Crs2, 70},
+                            std::pair{runtime::TuneAlgorithm::Sbplx, 40}}) {
+    runtime::TuneOptions o = quick(alg, evals);
+    o.seed = 3;
+    o.jobs = 1;
+    const auto serial = runtime::tune(file, ov, params, o);
+    ASSERT_GE(serial.evaluations, 10) << runtime::to_string(alg);
+    for (int jobs : {2, 3}) {
+      std::vector<int> order;
+      o.jobs = jobs;
+      o.progress = [&](const runtime::TuneEvaluation& e) { order.push_back(e.index); };
+      const auto par = runtime::tune(file, ov, params, o);
+      o.progress = nullptr;
+      const std::string what = std::string(runtime::to_string(alg)) + ", " + std::to_string(jobs) + " jobs";
+      ASSERT_EQ(par.history.size(), serial.history.size()) << what;
+      for (std::size_t k = 0; k < serial.history.size(); ++k) {
+        EXPECT_EQ(par.history[k].values, serial.history[k].values) << what << " evaluation " << k;
+        EXPECT_EQ(par.history[k].objective, serial.history[k].objective) << what << " evaluation " << k;
+        EXPECT_EQ(par.history[k].reason, serial.history[k].reason) << what << " evaluation " << k;
+      }
+      EXPECT_EQ(par.optimizer_calls, serial.optimizer_calls) << what;
+      EXPECT_EQ(par.stop_reason, serial.stop_reason) << what;
+      EXPECT_EQ(par.report_yaml, serial.report_yaml) << what;
+      EXPECT_EQ(par.tuned_yaml, serial.tuned_yaml) << what;
+      std::vector<int> want(serial.history.size() + 1);
+      for (std::size_t i = 0; i < want.size(); ++i) want[i] = static_cast<int>(i);  // the start (0), then 1, 2, …
+      EXPECT_EQ(order, want) << what;
+    }
+  }
+}
+
 // ---- a second architecture: the nonlinear CSC of Ch 7 -----------------------------------
 
 namespace {
