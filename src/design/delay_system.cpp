@@ -21,6 +21,9 @@ constexpr double kSameRoot = 1e-8;
 constexpr double kMultiplicityRadius = 1e-4;
 // Largest generator dimension n + r N tried (r = rank of the stacked delayed matrices).
 constexpr int kMaxGeneratorSize = 1600;
+// From this generator dimension on, agreeing spectral abscissas end a search whose root lists
+// keep disagreeing (multiple roots, see roots_of).
+constexpr int kClusterFallbackSize = 256;
 
 void check_system(const DelaySystem& sys) {
   const auto n = sys.A0.rows();
@@ -309,6 +312,8 @@ CharacteristicRoots roots_of(const Prepared& P, int count, WorkBudget* budget = 
   N = std::min(N, n_cap);
   std::vector<cd> prev;
   int prev_N = 0;
+  int disagreements = 0;
+  double abscissa[2] = {NAN, NAN};  // of the two previous resolutions
   for (;;) {
     if (budget) {
       const double dim = n + static_cast<double>(r) * N;
@@ -320,6 +325,19 @@ CharacteristicRoots roots_of(const Prepared& P, int count, WorkBudget* budget = 
     if (static_cast<int>(cur.size()) > count) cur.resize(count);
     if (prev_N > 0 && !cur.empty() && same_roots(cur, prev)) return finish(P, std::move(cur), count, N);
     if (N >= n_cap) return finish(P, std::move(cur), count, N);  // best effort
+    // A multiple root (the double pole -λ of a composite pair, …) refines to a slightly different
+    // cluster at each resolution (-1 twice, then -1 ± 1e-10 j as a pair counted twice), so the
+    // lists may never agree and N grow to n_cap: tens of seconds of eigen-solves (a csc-tune
+    // candidate took 26 s). Once the generator is large, after two disagreements, three
+    // resolutions agreeing on the spectral abscissa end the search (the verdict depends on it
+    // alone); a search that converges on smaller generators is not affected.
+    if (prev_N > 0) ++disagreements;
+    const double a = cur.empty() ? NAN : cur.front().real();
+    auto agrees = [&](double b) { return std::abs(a - b) <= 1e-7 * (1.0 + std::abs(a)); };
+    if (n + r * N >= kClusterFallbackSize && disagreements >= 2 && agrees(abscissa[0]) && agrees(abscissa[1]))
+      return finish(P, std::move(cur), count, N);
+    abscissa[1] = abscissa[0];
+    abscissa[0] = a;
     prev = std::move(cur);
     prev_N = N;
     N = std::min(N + N / 2, n_cap);

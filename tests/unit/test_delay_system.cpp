@@ -9,7 +9,11 @@
 #include <numbers>
 #include <vector>
 
+#include "control/closed_loop.hpp"
+#include "control/csc_bilateral_arch.hpp"
+#include "control/loop_analysis.hpp"
 #include "design/delay_system.hpp"
+#include "runtime/trial.hpp"
 
 using namespace csc::design;
 using cd = std::complex<double>;
@@ -260,4 +264,25 @@ TEST(DelayMarginTest, TheSearchIsBoundedAndReportsALowerBound) {
   EXPECT_LE(cut.work_dim3, limit);
   EXPECT_GE(cut.factor, 1.0) << "stable at the present delay, so at least 1 was verified";
   EXPECT_LE(cut.factor, tau_star / tau);
+}
+
+TEST(DelaySystem, AMultipleRootDoesNotDriveTheResolutionToItsCap) {
+  // A csc-tune candidate of ch6_tune_example: λ_m = λ_s = 1 give the loop a double root at -1,
+  // refined to slightly different clusters at each resolution; the root lists never agreed
+  // and the search went to the largest generator (N = 798, 26 s). Agreeing abscissas end it.
+  std::vector<std::string> ov;
+  ov.emplace_back("design.p=3.6505787445552302");
+  ov.emplace_back("design.q=13.650822034760688");
+  const std::string file = CSC_SOURCE_DIR "/config/ch6_tune_example.yaml";
+  auto trial = csc::runtime::load_trial(file, ov);
+  const auto& arch = dynamic_cast<const csc::control::CscBilateralArchitecture&>(*trial->arch);
+  const auto& P = arch.params();
+  const auto loop = csc::control::build_bilateral_loop(csc::control::make_master_law(P, arch.design().gains),
+                                                       csc::control::make_slave_law(P, arch.design().gains), P.master,
+                                                       P.slave, P.k_e, P.b_e, P.T, P.T);
+  const CharacteristicRoots r = rightmost_roots(loop.system, 8);
+  EXPECT_LT(r.collocation_points, 200);
+  EXPECT_NEAR(r.spectral_abscissa, -1.0, 1e-6);
+  EXPECT_EQ(verdict(r.spectral_abscissa, csc::control::kLoopVerdictTol), Verdict::Stable);
+  EXPECT_EQ(trial->report.delayed_verdict, "stable");
 }
