@@ -83,6 +83,7 @@ int main(int argc, char** argv) {
     report = (p.parent_path() / (p.stem().string() + ".report.yaml")).string();
   }
   trial.reset();
+  runtime::keep_freed_memory();
 
   runtime::TuneResult res;
   if (!quiet)

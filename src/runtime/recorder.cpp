@@ -108,13 +108,14 @@ void Recorder::push_wait(const double* row) {
     if (try_push(row)) break;
     (void)space_.try_acquire_for(std::chrono::milliseconds(5));  // timed: a missed release only delays
   }
-  // A quarter of the ring queued: wake the writer now rather than at its next poll.
+  // A quarter of the ring queued: wake the writer now rather than at its next poll. Checked
+  // every few rows only: reading tail_ costs a cache miss while the writer moves it.
   const std::size_t head = head_.load(std::memory_order_relaxed);
+  if (head < next_check_) return;
   const std::size_t quarter = (mask_ + 1) / 4;
-  if (head - tail_cache_ >= quarter) {
-    tail_cache_ = tail_.load(std::memory_order_acquire);
-    if (head - tail_cache_ >= quarter) wake_writer();
-  }
+  tail_cache_ = tail_.load(std::memory_order_acquire);
+  if (head - tail_cache_ >= quarter) wake_writer();
+  next_check_ = head + quarter / 8 + 1;
 }
 
 void Recorder::write_out(const char* data, std::size_t size) noexcept {

@@ -86,6 +86,7 @@ class Recorder {
   std::size_t mask_ = 0;
   alignas(64) std::atomic<std::size_t> head_{0};
   std::size_t tail_cache_ = 0;  // producer's view of tail_
+  std::size_t next_check_ = 0;  // push_wait looks at the writer's progress from this row on
   alignas(64) std::atomic<std::size_t> tail_{0};
   alignas(64) std::atomic<bool> writer_woken_{false};   // a wake-up is pending (push_wait)
   std::atomic<bool> producer_waiting_{false};             // push_wait found the ring full

@@ -2,6 +2,7 @@
 
 #include "config/number_text.hpp"
 
+#include <malloc.h>
 #include <nlopt.hpp>
 
 #include <algorithm>
@@ -305,6 +306,11 @@ double initial_value(const config::Value& tree, const config::Schema& schema, co
 }
 
 }  // namespace
+
+void keep_freed_memory() noexcept {
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);  // blocks up to 64 MB from the heap, reused when freed
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+}
 
 TuneEvaluation evaluate_objective(const std::string& trial_path, const std::vector<std::string>& overrides,
                                   const TuneOptions& options, bool strict) {

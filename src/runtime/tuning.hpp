@@ -148,6 +148,12 @@ struct TuneResult {
 TuneResult tune(const std::string& trial_path, const std::vector<std::string>& overrides,
                 const std::vector<TuneParam>& params, const TuneOptions& options);
 
+/// Makes the allocator keep freed blocks for reuse instead of returning them to the kernel
+/// (glibc mallopt; process-wide, for a tool's main): a tuner builds and drops thousands of
+/// simulations of a few megabytes each, and fresh pages cost page faults (about 1 ms per
+/// simulation here, a quarter of its time).
+void keep_freed_memory() noexcept;
+
 /// The objective for one trial with `overrides`, as the tuner evaluates it (the loader is told
 /// to accept truly unstable designs so that they can be penalized by their abscissa).
 /// `strict`: load errors propagate instead of being penalized.
