@@ -7,10 +7,24 @@ namespace csc::transport {
 DelayLine::DelayLine(DelayProfile profile, std::size_t capacity)
     : profile_(std::move(profile)),
       rng_(profile_.seed),
-      buf_(uninitialized_array<Pending>(capacity < 2 ? 2 : capacity)),
-      cap_(capacity < 2 ? 2 : capacity) {
+      cap_(capacity < 2 ? 2 : capacity),
+      visible_ns_(uninitialized_array<std::int64_t>(cap_)),
+      epoch_of_(uninitialized_array<std::uint64_t>(cap_)),
+      samples_(uninitialized_array<Sample>(cap_)) {
   if (profile_.base == DelayProfile::Base::Constant && profile_.jitter == DelayProfile::Jitter::None)
     fixed_delay_ns_ = delay_ns(0);
+}
+
+void DelayLine::prefetch_sample(std::size_t k, bool for_write) const noexcept {
+  // A sample's header, counts and first values span its first two cache lines.
+  const char* c = reinterpret_cast<const char*>(&samples_[k]);
+  if (for_write) {
+    __builtin_prefetch(c, 1);
+    __builtin_prefetch(c + 64, 1);
+  } else {
+    __builtin_prefetch(c, 0);
+    __builtin_prefetch(c + 64, 0);
+  }
 }
 
 std::int64_t DelayLine::delay_ns(std::int64_t arrival_ns) noexcept {
@@ -62,38 +76,36 @@ bool DelayLine::push(const Sample& s) noexcept {
   // Keep the buffer sorted by visible time (stable for ties): arrivals are nearly sorted, so
   // the insertion walks back only as far as jitter reorders them.
   std::size_t i = size_;
-  while (i > 0 && at(i - 1).visible_ns > visible) {
-    Pending& to = at(i);
-    const Pending& from = at(i - 1);
-    to.visible_ns = from.visible_ns;
-    to.epoch = from.epoch;
-    copy_sample_used(to.sample, from.sample);
-    --i;
+  for (; i > 0 && visible_ns_[slot(i - 1)] > visible; --i) {
+    const std::size_t to = slot(i), from = slot(i - 1);
+    visible_ns_[to] = visible_ns_[from];
+    epoch_of_[to] = epoch_of_[from];
+    copy_sample_used(samples_[to], samples_[from]);
   }
-  Pending& p = at(i);
-  p.visible_ns = visible;
-  p.epoch = epoch_;
-  copy_sample_used(p.sample, s);
+  const std::size_t k = slot(i);
+  visible_ns_[k] = visible;
+  epoch_of_[k] = epoch_;
+  copy_sample_used(samples_[k], s);
   // The ring's slots are cold (the line cycles through all of them): fetch the next one early.
-  if (size_ + 1 < cap_) __builtin_prefetch(&at(size_ + 1), 1);
+  if (size_ + 1 < cap_) prefetch_sample(slot(size_ + 1), true);
   ++size_;
   return true;
 }
 
 bool DelayLine::update(std::int64_t now_ns) noexcept {
   bool changed = false;
-  while (size_ > 0 && at(0).visible_ns <= now_ns) {
-    const Pending& p = at(0);
-    const bool newer = !has_current_ || p.epoch > current_epoch_ ||
-                       (p.epoch == current_epoch_ && p.sample.h.seq > current_.h.seq);
+  while (size_ > 0 && visible_ns_[head_] <= now_ns) {
+    const Sample& p = samples_[head_];
+    const std::uint64_t epoch = epoch_of_[head_];
+    const bool newer = !has_current_ || epoch > current_epoch_ || (epoch == current_epoch_ && p.h.seq > current_.h.seq);
     if (newer) {
-      copy_sample(current_, p.sample);
-      current_epoch_ = p.epoch;
-      current_visible_ns_ = p.visible_ns;
+      copy_sample(current_, p);
+      current_epoch_ = epoch;
+      current_visible_ns_ = visible_ns_[head_];
       has_current_ = true;
       ++counters_.visible;
       changed = true;
-    } else if (p.epoch == current_epoch_ && p.sample.h.seq == current_.h.seq) {
+    } else if (epoch == current_epoch_ && p.h.seq == current_.h.seq) {
       ++counters_.duplicates;
     } else {
       ++counters_.overtaken;
@@ -101,7 +113,7 @@ bool DelayLine::update(std::int64_t now_ns) noexcept {
     head_ = head_ + 1 == cap_ ? 0 : head_ + 1;
     --size_;
   }
-  if (size_ > 0) __builtin_prefetch(&at(0));  // written a delay ago: likely out of cache
+  if (size_ > 0) prefetch_sample(head_, false);  // written a delay ago: likely out of cache
   return changed;
 }
 

@@ -49,15 +49,12 @@ class DelayLine {
   const DelayProfile& profile() const noexcept { return profile_; }
 
  private:
-  struct Pending {
-    std::int64_t visible_ns;
-    std::uint64_t epoch;  // incarnation epoch of the sender
-    Sample sample;
-  };
-  Pending& at(std::size_t i) noexcept {
+  /// Ring index of the i-th pending sample (0: the next to become visible).
+  std::size_t slot(std::size_t i) const noexcept {
     const std::size_t k = head_ + i;
-    return buf_[k < cap_ ? k : k - cap_];
+    return k < cap_ ? k : k - cap_;
   }
+  void prefetch_sample(std::size_t slot, bool for_write) const noexcept;
   /// Injected delay of a sample arriving at `arrival_ns`, ns (draws the jitter).
   std::int64_t delay_ns(std::int64_t arrival_ns) noexcept;
 
@@ -65,8 +62,13 @@ class DelayLine {
   /// A constant delay without jitter, ns, as delay_ns computes it; -1: computed per sample.
   std::int64_t fixed_delay_ns_ = -1;
   DelayRandom rng_;
-  std::unique_ptr<Pending[], FreeDeleter<Pending>> buf_;  // slots written before they are read
+  // The pending samples, a ring sorted by visible time. Times and epochs sit apart from the
+  // samples: update() compares times every tick, a sample is read once, when it becomes
+  // visible (a 0.5 s line holds ~500 samples: keeping its times dense keeps them in cache).
   std::size_t cap_;
+  std::unique_ptr<std::int64_t[], FreeDeleter<std::int64_t>> visible_ns_;  // slots written before read
+  std::unique_ptr<std::uint64_t[], FreeDeleter<std::uint64_t>> epoch_of_;  // the sender epoch of each
+  std::unique_ptr<Sample[], FreeDeleter<Sample>> samples_;
   std::size_t head_ = 0, size_ = 0;
   std::int64_t t0_ns_ = 0;
   std::int64_t last_arrival_ns_ = 0;
