@@ -4,6 +4,7 @@
 // bit for bit, the printed table byte for byte), the rows kept in memory (csc-tune, csc-compare)
 // equal to the CSV's, and `csc-sim --no-record` writing nothing and printing the same table.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <bit>
 #include <filesystem>
@@ -130,7 +131,7 @@ TEST(SimRecording, SteadyStateWhileSimulatingEqualsTheRecordings) {
     EXPECT_EQ(runtime::format_trial_summary(*trial, dir.path(), 1.0, {}, &res.finals),
               runtime::format_trial_summary(*trial, dir.path()))
         << config;
-    EXPECT_EQ(runtime::trial_summary_json(*trial, dir.path(), 1.0, {}, &res.finals),
+    EXPECT_EQ(runtime::trial_summary_json(*trial, dir.path(), 1.0, &res.finals),
               runtime::trial_summary_json(*trial, dir.path()))
         << config;
   }
