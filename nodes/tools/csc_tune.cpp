@@ -108,16 +108,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s: %s\n", args.trial.c_str(), e.what());
     return runtime::kExitInternal;
   }
-  std::string report_yaml;
   try {
-    write_file(output, runtime::tuned_trial_yaml(res));
-    report_yaml = runtime::tune_report_yaml(res, opt);
-    write_file(report, report_yaml);
+    write_file(output, res.tuned_yaml);  // runtime::tuned_trial_yaml / tune_report_yaml
+    write_file(report, res.report_yaml);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return runtime::kExitInternal;
   }
-  std::printf("%s", report_yaml.c_str());
+  std::printf("%s", res.report_yaml.c_str());
   std::printf("start: %s\ntuned: %s\n", values_text(res, res.before.values).c_str(), values_text(res, res.best.values).c_str());
   std::printf("ITAE %.6g -> %.6g in %d evaluations (%s; %s)\nwrote %s and %s\n", res.before.objective, res.best.objective,
               res.evaluations, res.algorithm.c_str(), res.stop_reason.c_str(), output.c_str(), report.c_str());

@@ -24,6 +24,7 @@
 #include "design/delay_system.hpp"
 #include "runtime/offline_sim.hpp"
 #include "runtime/trial.hpp"
+#include "runtime/tune_files.hpp"
 
 namespace csc::runtime {
 
@@ -35,24 +36,6 @@ std::string g6(double v) {
   char b[40];
   std::snprintf(b, sizeof b, "%.6g", v);
   return b;
-}
-
-/// A YAML double-quoted string.
-std::string quote(const std::string& s) {
-  std::string q = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') {
-      q += '\\';
-      q += c;
-    } else if (c == '\n') {
-      q += "\\n";
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      q += ' ';
-    } else {
-      q += c;
-    }
-  }
-  return q + "\"";
 }
 
 constexpr const char* kAllowUnstable = "safety.allow_unstable_design=true";
@@ -517,21 +500,6 @@ class Search {
   std::exception_ptr error_;
 };
 
-void yaml_eval(std::string& y, const char* key, const TuneEvaluation& e, const std::vector<TunedParam>& ps) {
-  y += std::string("  ") + key + ":\n";
-  y += "    objective: " + g17(e.objective) + "\n";
-  if (e.penalized) {
-    y += "    penalized: true\n    reason: " + quote(e.reason) + "\n";
-  } else {
-    y += "    itae_position: " + g17(e.itae.position) + "\n";
-    y += "    itae_force: " + g17(e.itae.force) + "\n";
-  }
-  if (!e.values.empty()) {
-    y += "    values: {";
-    for (std::size_t i = 0; i < ps.size() && i < e.values.size(); ++i) y += (i ? ", " : "") + ps[i].path + ": " + g17(e.values[i]);
-    y += "}\n";
-  }
-}
 
 }  // namespace
 
@@ -692,54 +660,8 @@ TuneResult tune(const std::string& trial_path, const std::vector<std::string>& o
   // tuned values.
   R.tuned_overrides = base;
   for (auto& s : value_overrides(R.params, R.best.values)) R.tuned_overrides.push_back(std::move(s));
-  config::Value out = config::parse_file(trial_path);
-  for (const auto& s : R.tuned_overrides) config::apply_override(out, s);
-  std::string head = "# Tuned by csc-tune from " + trial_path;
-  for (const auto& s : overrides) head += " --set " + s;
-  head += "\n# ITAE (Eq 6.51/9.30) over " + g6(R.duration_s) + " s: " + g6(R.before.objective) + " -> " +
-          g6(R.best.objective) + " (" + R.algorithm + ", " + std::to_string(R.evaluations) + " evaluations, seed " +
-          std::to_string(R.seed) + ")\n#";
-  for (const auto& t : R.params) head += " " + t.path + "=" + g6(t.tuned);
-  head += "\n# (comments of the original file are not carried over)\n";
-  R.tuned_yaml = head + config::to_yaml(out);
-
-  std::string y = "tuning:\n";
-  y += "  trial: " + quote(trial_path) + "\n";
-  y += "  overrides: [";
-  for (std::size_t i = 0; i < overrides.size(); ++i) y += (i ? ", " : "") + quote(overrides[i]);
-  y += "]\n";
-  y += "  architecture: " + quote(R.architecture) + "\n";
-  y += "  objective: " + quote("ITAE, Eq (6.51)/(9.30): integral over [0, " + g6(R.duration_s) + " s] of t (|" +
-                            o.columns.x_master + " - " + o.columns.x_slave + "| + |" + o.columns.f_master + " - " +
-                            o.columns.f_env + "|) dt") + "\n";
-  y += "  duration_s: " + g17(R.duration_s) + "\n";
-  y += "  mode: " + quote(gains_mode ? "raw gains (design.gains; the design conditions are not solved)"
-                                     : "design parameters (the gains follow from the design conditions)") + "\n";
-  if (!R.gains_not_settable.empty()) {
-    y += "  gains_not_settable: [";
-    for (std::size_t i = 0; i < R.gains_not_settable.size(); ++i) y += (i ? ", " : "") + quote(R.gains_not_settable[i]);
-    y += "]   # reported, but not accepted in design.gains: left to the architecture\n";
-  }
-  y += "  algorithm: " + quote(R.algorithm) + "\n";
-  y += "  seed: " + std::to_string(R.seed) + "\n";
-  y += "  max_evals: " + std::to_string(R.max_evals) + "\n";
-  y += "  optimizer_calls: " + std::to_string(R.optimizer_calls) + "\n";
-  y += "  evaluations: " + std::to_string(R.evaluations) + "   # simulations (repeated points are not re-run)\n";
-  y += "  penalized: " + std::to_string(R.penalized) + "\n";
-  y += "  penalty: " + g17(o.penalty) + "\n";
-  y += "  stop: " + quote(R.stop_reason) + "\n";
-  y += "  objective_before: " + g17(R.before.objective) + "\n";
-  y += "  objective_after: " + g17(R.best.objective) + "\n";
-  y += "  improvement: " + g17(R.before.objective > 0 ? 1 - R.best.objective / R.before.objective : 0.0) + "\n";
-  y += "  parameters:\n";
-  for (const auto& t : R.params) {
-    y += "    - {path: " + quote(t.path) + ", lower: " + g17(t.lower) + ", upper: " + g17(t.upper) + ", initial: " + g17(t.initial) +
-         ", tuned: " + g17(t.tuned) + (t.automatic_bounds ? ", automatic_bounds: true" : "") +
-         (t.initial_outside_bounds ? ", initial_outside_bounds: true" : "") + "}\n";
-  }
-  yaml_eval(y, "before", R.before, R.params);
-  yaml_eval(y, "after", R.best, R.params);
-  R.report_yaml = y;
+  R.tuned_yaml = tuned_trial_yaml(R);
+  R.report_yaml = tune_report_yaml(R, o);
   return R;
 }
 

@@ -136,8 +136,8 @@ struct TuneResult {
   /// Overrides that turn the trial file into the tuned trial: the caller's, then (gains mode)
   /// every design.gains.<name> the file lacked, then the tuned values (%.17g).
   std::vector<std::string> tuned_overrides;
-  std::string tuned_yaml;               ///< the trial file with tuned_overrides applied
-  std::string report_yaml;              ///< the report (tuning: {...})
+  std::string tuned_yaml;               ///< tuned_trial_yaml(*this) (runtime/tune_files.hpp)
+  std::string report_yaml;              ///< tune_report_yaml(*this, options): the report (tuning: {...})
 };
 
 /// Tunes `params` of the trial at `trial_path` (with `overrides`, "path.to.key=value") by

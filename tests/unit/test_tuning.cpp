@@ -15,6 +15,7 @@
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
+#include "runtime/tune_files.hpp"
 #include "runtime/tuning.hpp"
 #include "support/process.hpp"
 #include "support/reference.hpp"
@@ -136,7 +137,8 @@ TEST(Tuning, ImprovesTheDelayedScenarioAndTheTunedFileReproducesTheObjective) {
   const std::vector<runtime::TuneParam> params{runtime::parse_tune_param("design.p=0.5:5"),
                                                runtime::parse_tune_param("design.q=1:20")};
   const int budget = 12;
-  const runtime::TuneResult r = runtime::tune(kDelay, kShort, params, quick(runtime::TuneAlgorithm::Sbplx, budget));
+  const runtime::TuneOptions o = quick(runtime::TuneAlgorithm::Sbplx, budget);
+  const runtime::TuneResult r = runtime::tune(kDelay, kShort, params, o);
   EXPECT_EQ(r.architecture, "csc_bilateral");
   EXPECT_EQ(r.duration_s, 2.0);
   EXPECT_LE(r.evaluations, budget);
@@ -151,14 +153,18 @@ TEST(Tuning, ImprovesTheDelayedScenarioAndTheTunedFileReproducesTheObjective) {
   ASSERT_EQ(r.params.size(), 2u);
   EXPECT_EQ(r.params[0].initial, 1.7);
   EXPECT_EQ(r.params[1].initial, 4.0);
-  EXPECT_NE(r.report_yaml.find("objective_before: "), std::string::npos);
-  EXPECT_NE(r.report_yaml.find("sbplx (NLopt LN_SBPLX)"), std::string::npos);
+  // The files csc-tune writes are runtime/tune_files' text, which tune() returns.
+  const std::string report = runtime::tune_report_yaml(r, o);
+  EXPECT_EQ(r.report_yaml, report);
+  EXPECT_EQ(r.tuned_yaml, runtime::tuned_trial_yaml(r));
+  EXPECT_NE(report.find("objective_before: "), std::string::npos);
+  EXPECT_NE(report.find("sbplx (NLopt LN_SBPLX)"), std::string::npos);
 
   // The tuned YAML (with the shortened duration it was tuned on) loads and reproduces the
   // reported objective; the report parses as YAML and says the same.
   test::TempDir dir("tune-out");
   const std::string tuned = dir / "tuned.yaml";
-  std::ofstream(tuned) << r.tuned_yaml;
+  std::ofstream(tuned) << runtime::tuned_trial_yaml(r);
   auto trial = runtime::load_trial(tuned, {});
   double p = NAN, q = NAN;
   for (const auto& x : trial->report.parameters) {
@@ -169,7 +175,7 @@ TEST(Tuning, ImprovesTheDelayedScenarioAndTheTunedFileReproducesTheObjective) {
   EXPECT_EQ(q, r.params[1].tuned);
   const runtime::TuneEvaluation again = runtime::evaluate_objective(tuned, {}, {}, true);
   EXPECT_TRUE(rel_close(again.objective, r.best.objective, 1e-12)) << again.objective << " vs " << r.best.objective;
-  const YAML::Node rep = YAML::Load(r.report_yaml)["tuning"];
+  const YAML::Node rep = YAML::Load(report)["tuning"];
   EXPECT_EQ(rep["objective_after"].as<double>(), r.best.objective);
   EXPECT_EQ(rep["objective_before"].as<double>(), r.before.objective);
   EXPECT_EQ(rep["evaluations"].as<int>(), r.evaluations);
@@ -200,11 +206,13 @@ TEST(Tuning, RawGainsIncludingRmThroughDesignGains) {
   const runtime::TuneEvaluation solved = runtime::evaluate_objective(kDelay, kShort, {}, true);
   EXPECT_EQ(r.before.objective, solved.objective);
   EXPECT_LT(r.best.objective, r.before.objective);
-  EXPECT_NE(r.report_yaml.find("raw gains"), std::string::npos);
+  const std::string report = runtime::tune_report_yaml(r, o);
+  EXPECT_EQ(r.report_yaml, report);
+  EXPECT_EQ(YAML::Load(report)["tuning"]["mode"].as<std::string>(), "raw gains (design.gains; the design conditions are not solved)");
 
   test::TempDir dir("tune-gains");
   const std::string tuned = dir / "tuned.yaml";
-  std::ofstream(tuned) << r.tuned_yaml;
+  std::ofstream(tuned) << runtime::tuned_trial_yaml(r);
   auto trial = runtime::load_trial(tuned, {});
   for (const auto& g : trial->report.gains)
     for (const auto& p : r.params)
