@@ -76,6 +76,8 @@ int main(int argc, char** argv) {
   app.add_option("--algorithm", algorithm, "NLopt algorithm: sbplx (default), cobyla (local), crs2, isres (global, seeded)");
   app.add_option("--max-evals", opt.max_evals, "simulations the optimizer may run (default 100)")->check(CLI::Range(1, 1000000));
   app.add_option("--seed", opt.seed, "random seed of the global algorithms (default 1)");
+  app.add_option("--jobs", opt.jobs, "candidates simulated at once (default 0: one per core; the result is the same)")
+      ->check(CLI::Range(0, 1024));
   app.add_option("--population", opt.population, "population of crs2/isres (default: NLopt's)")->check(CLI::Range(0, 100000));
   app.add_option("--initial-step", opt.initial_step, "first step of the local algorithms, as a fraction of each range (default 0.1)")
       ->check(CLI::Range(1e-9, 1.0));
@@ -107,6 +109,7 @@ int main(int argc, char** argv) {
     report = (p.parent_path() / (p.stem().string() + ".report.yaml")).string();
   }
   trial.reset();
+  runtime::keep_freed_memory();
 
   runtime::TuneResult res;
   if (!quiet)
@@ -130,16 +133,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s: %s\n", args.trial.c_str(), e.what());
     return runtime::kExitInternal;
   }
-  std::string report_yaml;
   try {
-    write_file(output, runtime::tuned_trial_yaml(res));
-    report_yaml = runtime::tune_report_yaml(res, opt);
-    write_file(report, report_yaml);
+    write_file(output, res.tuned_yaml);  // runtime::tuned_trial_yaml / tune_report_yaml
+    write_file(report, res.report_yaml);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return runtime::kExitInternal;
   }
-  std::printf("%s", report_yaml.c_str());
+  std::printf("%s", res.report_yaml.c_str());
   std::printf("start: %s\ntuned: %s\n", values_text(res, res.before.values).c_str(), values_text(res, res.best.values).c_str());
   std::printf("ITAE %.6g -> %.6g in %d evaluations (%s; %s)\nwrote %s and %s\n", res.before.objective, res.best.objective,
               res.evaluations, res.algorithm.c_str(), res.stop_reason.c_str(), output.c_str(), report.c_str());

@@ -88,6 +88,7 @@ struct Trial {
   /// equal network settings); a node's `process:` key names its group explicitly.
   std::vector<ProcessGroup> processes;
   std::string output_dir;            ///< recordings and summaries (deployment, not fingerprinted)
+  std::uint32_t record_every = 1;    ///< output.record_every: a recorded row every this many periods
   /// Live views (deployment, not fingerprinted): nodes publish every `monitor_every`-th
   /// recording row on the monitoring stream (0: none); see DashboardSettings.
   int monitor_every = 0;

@@ -14,10 +14,11 @@
 // Every evaluation loads the trial with the overrides and the candidate values, rejects
 // designs that cannot be solved or whose true delayed loop is unstable (a penalty, graded
 // by the spectral abscissa so the optimizer is pushed back towards stability), runs
-// runtime::simulate into a private temporary directory and integrates the ITAE from the
-// recordings with runtime/itae.hpp (exact for the piecewise-linear interpolant of the
-// samples). Nothing else is written: the caller (csc-tune) writes the tuned trial and the
-// report returned here.
+// runtime::simulate without recordings (the error signals kept in memory) and integrates the
+// ITAE with runtime/itae.hpp (exact for the piecewise-linear interpolant of the samples).
+// Candidates are simulated on several cores at once (TuneOptions::jobs), the result the same
+// as with one. Nothing is written: the caller (csc-tune) writes the tuned trial and the report
+// returned here.
 #pragma once
 
 #include <cstdint>
@@ -97,7 +98,9 @@ struct TuneOptions {
   double gain_span = 1.0;
   double gain_floor = 1e-2;
   ErrorColumns columns;
-  std::string work_dir;          ///< where the temporary recordings go ("": the system's temp dir)
+  /// Candidates simulated at once (0: the machine's cores). The result does not depend on it:
+  /// the same seed gives the same evaluations, history and optimum with any number.
+  int jobs = 0;
   /// Called after every evaluation (progress output); may be empty.
   std::function<void(const TuneEvaluation&)> progress;
 };
@@ -133,18 +136,23 @@ struct TuneResult {
   /// Overrides that turn the trial file into the tuned trial: the caller's, then (gains mode)
   /// every design.gains.<name> the file lacked, then the tuned values (%.17g).
   std::vector<std::string> tuned_overrides;
-  std::string tuned_yaml;               ///< the trial file with tuned_overrides applied
-  std::string report_yaml;              ///< the report (tuning: {...})
+  std::string tuned_yaml;               ///< tuned_trial_yaml(*this) (runtime/tune_files.hpp)
+  std::string report_yaml;              ///< tune_report_yaml(*this, options): the report (tuning: {...})
 };
 
 /// Tunes `params` of the trial at `trial_path` (with `overrides`, "path.to.key=value") by
 /// minimising the ITAE of runtime::simulate over trial.duration_s. Throws config::ConfigError
 /// when the trial as given does not load, a parameter path names no numeric key of the trial
 /// (or no gain of the architecture), bounds are empty or reversed, a parameter is repeated, or
-/// no parameter is given; std::runtime_error on I/O problems. Writes nothing but temporary
-/// recordings (removed before returning).
+/// no parameter is given; std::runtime_error on I/O problems. Writes nothing.
 TuneResult tune(const std::string& trial_path, const std::vector<std::string>& overrides,
                 const std::vector<TuneParam>& params, const TuneOptions& options);
+
+/// Makes the allocator keep freed blocks for reuse instead of returning them to the kernel
+/// (glibc mallopt; process-wide, for a tool's main): a tuner builds and drops thousands of
+/// simulations of a few megabytes each, and fresh pages cost page faults (about 1 ms per
+/// simulation here, a quarter of its time).
+void keep_freed_memory() noexcept;
 
 /// The objective for one trial with `overrides`, as the tuner evaluates it (the loader is told
 /// to accept truly unstable designs so that they can be penalized by their abscissa).

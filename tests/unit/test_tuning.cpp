@@ -15,6 +15,7 @@
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"
 #include "runtime/trial.hpp"
+#include "runtime/tune_files.hpp"
 #include "runtime/tuning.hpp"
 #include "support/process.hpp"
 #include "support/reference.hpp"
@@ -136,7 +137,8 @@ TEST(Tuning, ImprovesTheDelayedScenarioAndTheTunedFileReproducesTheObjective) {
   const std::vector<runtime::TuneParam> params{runtime::parse_tune_param("design.p=0.5:5"),
                                                runtime::parse_tune_param("design.q=1:20")};
   const int budget = 12;
-  const runtime::TuneResult r = runtime::tune(kDelay, kShort, params, quick(runtime::TuneAlgorithm::Sbplx, budget));
+  const runtime::TuneOptions o = quick(runtime::TuneAlgorithm::Sbplx, budget);
+  const runtime::TuneResult r = runtime::tune(kDelay, kShort, params, o);
   EXPECT_EQ(r.architecture, "csc_bilateral");
   EXPECT_EQ(r.duration_s, 2.0);
   EXPECT_LE(r.evaluations, budget);
@@ -151,14 +153,18 @@ TEST(Tuning, ImprovesTheDelayedScenarioAndTheTunedFileReproducesTheObjective) {
   ASSERT_EQ(r.params.size(), 2u);
   EXPECT_EQ(r.params[0].initial, 1.7);
   EXPECT_EQ(r.params[1].initial, 4.0);
-  EXPECT_NE(r.report_yaml.find("objective_before: "), std::string::npos);
-  EXPECT_NE(r.report_yaml.find("sbplx (NLopt LN_SBPLX)"), std::string::npos);
+  // The files csc-tune writes are runtime/tune_files' text, which tune() returns.
+  const std::string report = runtime::tune_report_yaml(r, o);
+  EXPECT_EQ(r.report_yaml, report);
+  EXPECT_EQ(r.tuned_yaml, runtime::tuned_trial_yaml(r));
+  EXPECT_NE(report.find("objective_before: "), std::string::npos);
+  EXPECT_NE(report.find("sbplx (NLopt LN_SBPLX)"), std::string::npos);
 
   // The tuned YAML (with the shortened duration it was tuned on) loads and reproduces the
   // reported objective; the report parses as YAML and says the same.
   test::TempDir dir("tune-out");
   const std::string tuned = dir / "tuned.yaml";
-  std::ofstream(tuned) << r.tuned_yaml;
+  std::ofstream(tuned) << runtime::tuned_trial_yaml(r);
   auto trial = runtime::load_trial(tuned, {});
   double p = NAN, q = NAN;
   for (const auto& x : trial->report.parameters) {
@@ -169,7 +175,7 @@ TEST(Tuning, ImprovesTheDelayedScenarioAndTheTunedFileReproducesTheObjective) {
   EXPECT_EQ(q, r.params[1].tuned);
   const runtime::TuneEvaluation again = runtime::evaluate_objective(tuned, {}, {}, true);
   EXPECT_TRUE(rel_close(again.objective, r.best.objective, 1e-12)) << again.objective << " vs " << r.best.objective;
-  const YAML::Node rep = YAML::Load(r.report_yaml)["tuning"];
+  const YAML::Node rep = YAML::Load(report)["tuning"];
   EXPECT_EQ(rep["objective_after"].as<double>(), r.best.objective);
   EXPECT_EQ(rep["objective_before"].as<double>(), r.before.objective);
   EXPECT_EQ(rep["evaluations"].as<int>(), r.evaluations);
@@ -200,11 +206,13 @@ TEST(Tuning, RawGainsIncludingRmThroughDesignGains) {
   const runtime::TuneEvaluation solved = runtime::evaluate_objective(kDelay, kShort, {}, true);
   EXPECT_EQ(r.before.objective, solved.objective);
   EXPECT_LT(r.best.objective, r.before.objective);
-  EXPECT_NE(r.report_yaml.find("raw gains"), std::string::npos);
+  const std::string report = runtime::tune_report_yaml(r, o);
+  EXPECT_EQ(r.report_yaml, report);
+  EXPECT_EQ(YAML::Load(report)["tuning"]["mode"].as<std::string>(), "raw gains (design.gains; the design conditions are not solved)");
 
   test::TempDir dir("tune-gains");
   const std::string tuned = dir / "tuned.yaml";
-  std::ofstream(tuned) << r.tuned_yaml;
+  std::ofstream(tuned) << runtime::tuned_trial_yaml(r);
   auto trial = runtime::load_trial(tuned, {});
   for (const auto& g : trial->report.gains)
     for (const auto& p : r.params)
@@ -253,6 +261,46 @@ TEST(Tuning, SameSeedSameRunOtherSeedOtherRun) {
   bool differs = c.history.size() != a.history.size();
   for (std::size_t k = 0; !differs && k < a.history.size(); ++k) differs = a.history[k].values != c.history[k].values;
   EXPECT_TRUE(differs) << "another seed must give another search";
+}
+
+TEST(Tuning, ParallelCandidatesGiveTheSerialResult) {
+  // Candidates are simulated on several threads; whatever their number, the run is the serial
+  // one (one thread: each candidate simulated when NLopt asks for it): the same evaluations in
+  // the same order, the same optimum, report and tuned file, progress in the same order.
+  const std::vector<runtime::TuneParam> params{runtime::parse_tune_param("design.p=0.5:5"),
+                                               runtime::parse_tune_param("design.q=1:20")};
+  const std::string file = test::source_path("config/ch6_tune_example.yaml");
+  const std::vector<std::string> ov{"trial.duration_s=1"};
+  // ISRES over two generations and a half (population 60), CRS2 past its initial population.
+  for (auto [alg, evals] : {std::pair{runtime::TuneAlgorithm::Isres, 150}, std::pair{runtime::TuneAlgorithm::Crs2, 70},
+                            std::pair{runtime::TuneAlgorithm::Sbplx, 40}}) {
+    runtime::TuneOptions o = quick(alg, evals);
+    o.seed = 3;
+    o.jobs = 1;
+    const auto serial = runtime::tune(file, ov, params, o);
+    ASSERT_GE(serial.evaluations, 10) << runtime::to_string(alg);
+    for (int jobs : {2, 3}) {
+      std::vector<int> order;
+      o.jobs = jobs;
+      o.progress = [&](const runtime::TuneEvaluation& e) { order.push_back(e.index); };
+      const auto par = runtime::tune(file, ov, params, o);
+      o.progress = nullptr;
+      const std::string what = std::string(runtime::to_string(alg)) + ", " + std::to_string(jobs) + " jobs";
+      ASSERT_EQ(par.history.size(), serial.history.size()) << what;
+      for (std::size_t k = 0; k < serial.history.size(); ++k) {
+        EXPECT_EQ(par.history[k].values, serial.history[k].values) << what << " evaluation " << k;
+        EXPECT_EQ(par.history[k].objective, serial.history[k].objective) << what << " evaluation " << k;
+        EXPECT_EQ(par.history[k].reason, serial.history[k].reason) << what << " evaluation " << k;
+      }
+      EXPECT_EQ(par.optimizer_calls, serial.optimizer_calls) << what;
+      EXPECT_EQ(par.stop_reason, serial.stop_reason) << what;
+      EXPECT_EQ(par.report_yaml, serial.report_yaml) << what;
+      EXPECT_EQ(par.tuned_yaml, serial.tuned_yaml) << what;
+      std::vector<int> want(serial.history.size() + 1);
+      for (std::size_t i = 0; i < want.size(); ++i) want[i] = static_cast<int>(i);  // the start (0), then 1, 2, …
+      EXPECT_EQ(order, want) << what;
+    }
+  }
 }
 
 // ---- a second architecture: the nonlinear CSC of Ch 7 -----------------------------------
