@@ -65,7 +65,7 @@ std::unique_ptr<Architecture> make_architecture(const std::string& name) {
 }
 
 std::vector<RoleTemplate> three_channel_roles(const std::string& topic_prefix, int width) {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   const std::string mc = topic_prefix + "master_composite", mf = topic_prefix + "master_force",
                     sc = topic_prefix + "slave_composite";
   return {

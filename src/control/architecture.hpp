@@ -10,7 +10,7 @@
 
 #include "control/node_law.hpp"
 #include "model/joint_model.hpp"
-#include "transport/transport.hpp"
+#include "seam/sample.hpp"
 
 namespace csc::config {
 class Section;
@@ -22,7 +22,7 @@ namespace csc::control {
 struct PortTemplate {
   std::string name;   ///< e.g. "slave_composite"
   std::string topic;  ///< DDS topic
-  transport::StreamKind kind = transport::StreamKind::Composite;
+  seam::StreamKind kind = seam::StreamKind::Composite;
   std::string peer;   ///< role at the other end
   int width = 1;      ///< values per sample
   bool watchdog = true;

@@ -4,7 +4,9 @@
 // the law the device state and the current (delayed) value of every input stream, and takes
 // back a device command, the values to publish and the signals to record. A law is
 // architecture code: one per role (master, slave, operator) and architecture. `step` is the
-// real-time path: noexcept, no allocation, no locks, no logging.
+// real-time path: noexcept, no allocation, no locks, no logging. What crosses the seam are
+// the plain values of seam/ (DeviceState, Sample), which control shares with device/ and
+// transport/ without depending on either.
 #pragma once
 
 #include <array>
@@ -12,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "device/device.hpp"
-#include "transport/sample.hpp"
+#include "seam/device_state.hpp"
+#include "seam/sample.hpp"
 
 namespace csc::config {
 class Section;
@@ -30,7 +32,7 @@ inline constexpr int kMaxLawColumns = 48;
 
 /// Current value of one input stream as the law sees it.
 struct LawInput {
-  const transport::Sample* sample = nullptr;  ///< newest visible sample, nullptr before the first
+  const seam::Sample* sample = nullptr;  ///< newest visible sample, nullptr before the first
   /// Value `i`, or 0 before the first sample (zero history before t = 0, as the design assumes).
   double value(int i) const noexcept { return sample ? sample->v[i] : 0.0; }
 };
@@ -38,10 +40,10 @@ struct LawInput {
 /// One period's exchange between runtime and law.
 struct LawStep {
   double t_s = 0.0;                            ///< trial time, s
-  const device::DeviceState* device = nullptr; ///< state read this period
+  const seam::DeviceState* device = nullptr; ///< state read this period
   std::array<LawInput, kMaxPorts> in{};        ///< inputs, in the role's port order
-  std::array<double, device::kMaxJoints> command{};  ///< out: device command per joint
-  std::array<transport::Sample, kMaxPorts> out{};    ///< out: n, n_extra and v of each output
+  std::array<double, seam::kMaxJoints> command{};  ///< out: device command per joint
+  std::array<seam::Sample, kMaxPorts> out{};    ///< out: n, n_extra and v of each output
   std::array<double, kMaxLawColumns> record{};       ///< out: the law's recorded signals
 };
 
@@ -62,7 +64,7 @@ class NodeLaw {
   virtual void step(LawStep& io) noexcept = 0;
   /// Refuses a device the law cannot work with (e.g. a deadman requested on a device without
   /// a button) with a config::ConfigError on `node` (the node's section). Called at load.
-  virtual void check_device(const device::DeviceInfo& /*info*/, const config::Section& /*node*/) const {}
+  virtual void check_device(const seam::DeviceInfo& /*info*/, const config::Section& /*node*/) const {}
   /// Events the law counted (for the node's summary); read after the loop stopped.
   virtual std::vector<LawCounter> counters() const { return {}; }
 };

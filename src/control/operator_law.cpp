@@ -43,7 +43,7 @@ OperatorLaw::OperatorLaw(OperatorForceMapping m, int dof, EngagementSettings e) 
   g_ = e_.enabled ? 0.0 : 1.0;
 }
 
-void OperatorLaw::check_device(const device::DeviceInfo& info, const config::Section& node) const {
+void OperatorLaw::check_device(const seam::DeviceInfo& info, const config::Section& node) const {
   if (!e_.enabled) return;
   const config::Section s = node.section("engagement");
   if (e_.deadman && !info.has_button)
@@ -82,7 +82,7 @@ double ramp_toward(double g, double target, double rate) noexcept {
 }  // namespace
 
 void OperatorLaw::step(LawStep& io) noexcept {
-  transport::Sample& out = io.out[0];
+  seam::Sample& out = io.out[0];
   out.n = static_cast<std::uint16_t>(dof_);
   out.n_extra = 0;
   const bool position = m_.from == OperatorForceMapping::From::Position;

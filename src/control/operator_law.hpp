@@ -66,7 +66,7 @@ class OperatorLaw final : public NodeLaw {
   OperatorLaw(OperatorForceMapping m, int dof, EngagementSettings e = {});
   std::vector<std::string> record_columns() const override;
   void step(LawStep& io) noexcept override;
-  void check_device(const device::DeviceInfo& info, const config::Section& node) const override;
+  void check_device(const seam::DeviceInfo& info, const config::Section& node) const override;
   std::vector<LawCounter> counters() const override;
 
   /// Coupling gain g now (1 without an engagement section).
@@ -85,9 +85,9 @@ class OperatorLaw final : public NodeLaw {
   double blend_ = 1.0;      ///< 0 → 1 after a clutch release: held force → live force
   double last_t_s_ = -1.0;  ///< previous step's time (ramps need the period)
   bool pressed_ = false, clutched_ = false;
-  std::array<double, device::kMaxJoints> x0_{};      ///< position mapping zero per joint, m
-  std::array<double, device::kMaxJoints> F_held_{};  ///< operator force held by the clutch, N
-  std::array<double, device::kMaxJoints> F_live_{};  ///< last unscaled operator force, N
+  std::array<double, seam::kMaxJoints> x0_{};      ///< position mapping zero per joint, m
+  std::array<double, seam::kMaxJoints> F_held_{};  ///< operator force held by the clutch, N
+  std::array<double, seam::kMaxJoints> F_live_{};  ///< last unscaled operator force, N
   std::uint64_t engagements_ = 0, releases_ = 0, clutches_ = 0;
 };
 

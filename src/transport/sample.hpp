@@ -1,38 +1,15 @@
-// csc-teleop — the fixed-size sample that crosses every hand-off buffer.
-//
-// A DDS backend turns its wire types (idl/csc_msgs.idl) into this plain struct on its own
-// thread; the control loop only ever sees `Sample`s, so it never touches DDS, strings or the
-// heap. The in-process backend (csc-sim) carries the very same struct.
+// csc-teleop — the transport's names for the stream sample (seam/sample.hpp): the plain value
+// every hand-off buffer carries lives a layer below the transport, so a law can fill one
+// without depending on it.
 #pragma once
 
-#include <cstddef>
-#include <cstdint>
+#include "seam/sample.hpp"
 
 namespace csc::transport {
 
-/// Largest number of doubles one sample carries (composites per joint plus, for the
-/// full-state architectures, the states themselves).
-inline constexpr std::size_t kMaxValues = 32;
-
-/// Header every stream sample carries. Times are nanoseconds on the *sender's* clock
-/// (CLOCK_MONOTONIC on a real node, the virtual clock in csc-sim).
-struct SampleHeader {
-  std::uint64_t fingerprint = 0;   ///< trial fingerprint of the sender (control params + gains)
-  std::uint64_t incarnation = 0;   ///< random id drawn when the sending process starts
-  std::uint64_t seq = 0;           ///< per-writer sequence number, from 0
-  std::int64_t stamp_ns = 0;       ///< sender clock when the sample was produced
-  std::int64_t echo_stamp_ns = 0;  ///< stamp of the newest sample the sender received back from us (0: none)
-  std::int64_t echo_hold_ns = 0;   ///< time that echoed sample spent at the sender before this one left
-  std::uint32_t source = 0;        ///< index of the sending node in the trial (see runtime::NodeId)
-};
-
-/// One received or to-be-sent stream sample.
-struct Sample {
-  SampleHeader h;
-  std::int64_t arrival_ns = 0;  ///< receiver clock when the backend handed it over (set on receive)
-  std::uint16_t n = 0;          ///< number of primary values (composites or forces, one per joint)
-  std::uint16_t n_extra = 0;    ///< number of extra values after the primary ones (full states)
-  double v[kMaxValues] = {};    ///< primary values then extra values
-};
+using seam::kMaxValues;
+using seam::Sample;
+using seam::SampleHeader;
+using seam::StreamKind;
 
 }  // namespace csc::transport

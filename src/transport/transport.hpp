@@ -24,12 +24,6 @@
 
 namespace csc::transport {
 
-/// What a stream carries; selects the wire type.
-enum class StreamKind : std::uint8_t {
-  Composite,  ///< composites s = x2 + λ x1 per joint, optionally followed by full states
-  Force,      ///< forces or torques per joint (operator force, reflected force)
-};
-
 /// One stream endpoint.
 ///
 /// Stream topics are keyed by the writing node: one topic per stream kind of a role (e.g.

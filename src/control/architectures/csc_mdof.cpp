@@ -14,7 +14,7 @@
 #include "config/section.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
-#include "device/sims/two_link_arm_sim.hpp"  // read_two_link_arm (header only): the arm keys
+#include "model/two_link_arm_keys.hpp"
 
 namespace csc::control {
 
@@ -54,7 +54,7 @@ Vec2 v2(const Eigen::VectorXd& v) { return Vec2(v(0), v(1)); }
 
 Vec2 in2(const LawInput& in) { return Vec2(in.value(0), in.value(1)); }
 
-void put2(transport::Sample& s, const Vec2& v) {
+void put2(seam::Sample& s, const Vec2& v) {
   s.n = 2;
   s.n_extra = 0;
   s.v[0] = v(0);
@@ -213,9 +213,9 @@ CscMdofLoop build_csc_mdof_loop(const CscMdofMasterLaw& master, const CscMdofSla
 // Architecture
 
 void CscMdofArchitecture::read(const config::Section& d) {
-  master_arm_ = device::read_two_link_arm(
+  master_arm_ = model::read_two_link_arm(
       d.section("master_arm", {"NOMINAL master arm of Eq 8.1-8.4 (the cancellation terms of Eq 8.9/8.21)"}));
-  slave_arm_ = device::read_two_link_arm(
+  slave_arm_ = model::read_two_link_arm(
       d.section("slave_arm", {"NOMINAL slave arm of Eq 8.1-8.4 (the cancellation terms of Eq 8.10/8.22)"}));
   auto& P = params_;
   P.B_m = per_joint(d, "B_m", {"rad/(s²·N·m)", -1e6, 1e6, false,

@@ -199,7 +199,7 @@ void CscMmssArchitecture::solve() {
 }
 
 std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   const int k = params_.k();
   std::vector<RoleTemplate> r;
   for (int j = 0; j < k; ++j) {

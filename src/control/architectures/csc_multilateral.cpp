@@ -224,7 +224,7 @@ void CscMultilateralArchitecture::solve() {
 // Nodes, ports, links
 
 std::vector<RoleTemplate> CscMultilateralArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   const int k = params_.k(), l = params_.l();
   std::vector<RoleTemplate> r;
   const std::string pre = "csc_ml_";

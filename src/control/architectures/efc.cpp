@@ -133,7 +133,7 @@ void EfcArchitecture::solve() {
 }
 
 std::vector<RoleTemplate> EfcArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   return {
       {"operator",
        {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},

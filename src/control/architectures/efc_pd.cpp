@@ -73,7 +73,7 @@ void EfcPdArchitecture::read(const config::Section& d) {
 void EfcPdArchitecture::solve() { design::validate_efc_pd(law_.g); }
 
 std::vector<RoleTemplate> EfcPdArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   // States travel as a Composite stream: the position as the primary value, the velocity as
   // one extra (full-state) value.
   return {

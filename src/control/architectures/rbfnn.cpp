@@ -67,7 +67,7 @@ void RbfnnArchitecture::read(const config::Section& d) {
 }
 
 std::vector<RoleTemplate> RbfnnArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   return {
       {"operator",
        {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},

@@ -117,7 +117,7 @@ ExtendedStateObserver ScEsoArchitecture::slave_observer(double h) const {
 }
 
 std::vector<RoleTemplate> ScEsoArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   const int n = params_.sc.master.order();
   return {
       {"operator",

@@ -286,7 +286,7 @@ void ScExtendedDobArchitecture::solve() {
 // Nodes, ports, links
 
 std::vector<RoleTemplate> ScExtendedDobArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   const int k = params_.k(), l = params_.l();
   std::vector<RoleTemplate> r;
   const std::string pre = "csc_scx_";

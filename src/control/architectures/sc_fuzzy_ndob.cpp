@@ -208,7 +208,7 @@ void ScFuzzyNdobArchitecture::solve() {
 }
 
 std::vector<RoleTemplate> ScFuzzyNdobArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   return {
       {"operator",
        {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},

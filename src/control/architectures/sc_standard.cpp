@@ -222,7 +222,7 @@ void ScStandardArchitecture::solve() {
 }
 
 std::vector<RoleTemplate> ScStandardArchitecture::roles() const {
-  using K = transport::StreamKind;
+  using K = seam::StreamKind;
   const int n = params_.master.order();
   return {
       {"operator",

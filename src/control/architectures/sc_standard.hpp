@@ -117,7 +117,7 @@ using ScLoopRhs = std::function<Eigen::VectorXd(const Eigen::VectorXd& z, const 
 ScProbedLoop sc_probe_loop(const ScLoopRhs& f, int dim, double T_ms, double T_sm, double scale = 1.0);
 
 /// Reads the state of a 1- or 2-state plant from the device (position, velocity).
-inline void sc_read_state(const device::DeviceState& d, int n, double* x) noexcept {
+inline void sc_read_state(const seam::DeviceState& d, int n, double* x) noexcept {
   x[0] = d.position[0];
   if (n >= 2) x[1] = d.velocity[0];
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "device/sim_devices.hpp"
+#include "model/two_link_arm_keys.hpp"
 
 namespace csc::device {
 
@@ -62,7 +63,7 @@ void TwoLinkArmSim::measure(DeviceState& out) const noexcept {
 
 std::unique_ptr<Device> make_two_link_arm_sim(const config::Section& cfg, const DeviceContext& ctx) {
   TwoLinkArmSim::Params p;
-  p.arm = read_two_link_arm(cfg.section("arm", {"the simulated (actual) arm of Eq 8.1-8.4"}));
+  p.arm = model::read_two_link_arm(cfg.section("arm", {"the simulated (actual) arm of Eq 8.1-8.4"}));
   if (cfg.has("initial")) {
     const auto x0 = cfg.numbers(
         "initial", {"rad, rad/s", -kInf, kInf, false, "initial state [q1, q2, q1', q2']; default all 0 (hanging down)"}, 4, 4);

@@ -17,10 +17,8 @@
 
 #include <array>
 #include <cstdint>
-#include <limits>
 #include <memory>
 
-#include "config/section.hpp"
 #include "device/registry.hpp"
 #include "device/simulated.hpp"
 #include "model/two_link_arm.hpp"
@@ -46,19 +44,6 @@ class TwoLinkArmSim final : public SimulatedDevice {
   Params p_;
   model::TwoLinkArm arm_;
 };
-
-/// Reads `arm: {m1_kg, m2_kg, l1_m, l2_m (l1_m), g_m_s2 (9.81)}`. Inline (header only) because
-/// the csc_mdof architecture reads its nominal arms with the same keys (one definition of them).
-inline model::TwoLinkArmParams read_two_link_arm(const config::Section& a) {
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  model::TwoLinkArmParams p;
-  p.m1_kg = a.number("m1_kg", {"kg", 0, inf, true, "mass of link 1 (point mass at its end, Eq 8.2)"});
-  p.m2_kg = a.number("m2_kg", {"kg", 0, inf, true, "mass of link 2 (point mass at its end, Eq 8.2)"});
-  p.l1_m = a.number("l1_m", {"m", 0, inf, true, "length of link 1 (the thesis' l, Eq 8.2)"});
-  p.l2_m = a.number_or("l2_m", p.l1_m, {"m", 0, inf, true, "length of link 2 (default l1_m, as in the thesis)"});
-  p.g_m_s2 = a.number_or("g_m_s2", 9.81, {"m/s²", 0, 100, false, "gravity (Eq 8.4); q = 0 hangs straight down"});
-  return p;
-}
 
 std::unique_ptr<Device> make_two_link_arm_sim(const config::Section& cfg, const DeviceContext& ctx);
 
