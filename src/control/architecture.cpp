@@ -2,13 +2,12 @@
 
 #include <stdexcept>
 
-#include "control/csc_bilateral_arch.hpp"
-
 // Every architecture lives in control/architectures/<name>.{hpp,cpp} and declares
 //   std::unique_ptr<Architecture> make_<name>_architecture();
 // A new one adds its header here and its entry to the table below (CMake compiles every
 // .cpp there). The list is explicit, not __has_include: compiler caches don't notice a
 // header that appears after a cached compile.
+#include "control/architectures/csc_bilateral.hpp"
 #include "control/architectures/sc_standard.hpp"
 #include "control/architectures/sc_eso.hpp"
 #include "control/architectures/sc_fuzzy_ndob.hpp"
@@ -31,11 +30,9 @@ struct Entry {
   std::unique_ptr<Architecture> (*make)();
 };
 
-std::unique_ptr<Architecture> make_csc_bilateral() { return std::make_unique<CscBilateralArchitecture>(); }
-
 const std::vector<Entry>& entries() {
   static const std::vector<Entry> e = {
-      {"csc_bilateral", make_csc_bilateral},
+      {"csc_bilateral", make_csc_bilateral_architecture},
       {"sc_standard", make_sc_standard_architecture},
       {"sc_eso", make_sc_eso_architecture},
       {"sc_fuzzy_ndob", make_sc_fuzzy_ndob_architecture},
@@ -64,25 +61,32 @@ std::unique_ptr<Architecture> make_architecture(const std::string& name) {
   return nullptr;
 }
 
+std::vector<RoleTemplate> bilateral_roles(const std::vector<BilateralStream>& to_slave,
+                                          const std::vector<BilateralStream>& to_master, int operator_width) {
+  using K = seam::StreamKind;
+  const int w = operator_width;
+  RoleTemplate op{"operator",
+                  {{"reflected_force", "csc_master_reflected_force", K::Force, "master", w, true}},
+                  {{"operator_force", "csc_operator_force", K::Force, "", w, true}}};
+  RoleTemplate master{"master", {{"operator_force", "csc_operator_force", K::Force, "operator", w, true}}, {}};
+  RoleTemplate slave{"slave", {}, {}};
+  for (const auto& s : to_slave) {
+    master.outputs.push_back({s.name, s.topic, s.kind, "", s.width, true});
+    slave.inputs.push_back({s.name, s.topic, s.kind, "master", s.width, true});
+  }
+  master.outputs.push_back({"reflected_force", "csc_master_reflected_force", K::Force, "", w, true});
+  for (const auto& s : to_master) {
+    master.inputs.push_back({s.name, s.topic, s.kind, "slave", s.width, true});
+    slave.outputs.push_back({s.name, s.topic, s.kind, "", s.width, true});
+  }
+  return {op, master, slave};
+}
+
 std::vector<RoleTemplate> three_channel_roles(const std::string& topic_prefix, int width) {
   using K = seam::StreamKind;
-  const std::string mc = topic_prefix + "master_composite", mf = topic_prefix + "master_force",
-                    sc = topic_prefix + "slave_composite";
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", width, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", width, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", width, true},
-        {"slave_composite", sc, K::Composite, "slave", width, true}},
-       {{"master_composite", mc, K::Composite, "", width, true},
-        {"master_force", mf, K::Force, "", width, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", width, true}}},
-      {"slave",
-       {{"master_composite", mc, K::Composite, "master", width, true},
-        {"master_force", mf, K::Force, "master", width, true}},
-       {{"slave_composite", sc, K::Composite, "", width, true}}},
-  };
+  return bilateral_roles({{"master_composite", topic_prefix + "master_composite", K::Composite, width},
+                          {"master_force", topic_prefix + "master_force", K::Force, width}},
+                         {{"slave_composite", topic_prefix + "slave_composite", K::Composite, width}}, width);
 }
 
 LinkDelays bilateral_links(double T_s) {

@@ -46,6 +46,22 @@ struct Quantity {
   std::string unit;
 };
 
+/// One stream of a bilateral architecture between master and slave (topic, values per sample).
+struct BilateralStream {
+  std::string name;   ///< port name at both ends, e.g. "master_state"
+  std::string topic;  ///< DDS topic
+  seam::StreamKind kind = seam::StreamKind::Composite;
+  int width = 1;
+};
+
+/// The nodes of a bilateral architecture: the operator at the master (operator_force to it,
+/// reflected_force back, `operator_width` values each), the master publishing `to_slave` and
+/// the slave `to_master`. Port order (the laws' in[] / out[]): master in: operator_force, then
+/// to_master; master out: to_slave, then reflected_force; slave in: to_slave; slave out:
+/// to_master.
+std::vector<RoleTemplate> bilateral_roles(const std::vector<BilateralStream>& to_slave,
+                                          const std::vector<BilateralStream>& to_master, int operator_width = 1);
+
 /// The nodes of every three-channel bilateral composite architecture (Ch 6, 7, 8, 9): the
 /// master sends its composite and the operator's force to the slave, the slave its composite
 /// back, and the master reflects a force to the operator. `topic_prefix` names the
@@ -125,6 +141,20 @@ class Architecture {
   /// std::logic_error when the architecture cannot re-design.
   virtual std::unique_ptr<NodeLaw> law_for_delay(const std::string& role, double T_s) const;
 };
+
+/// Declares, in an architecture class, its registry name `NAME` and the overrides every
+/// architecture defines in its control/architectures/<name>.cpp: the interface above is
+/// written once here rather than in every header.
+#define CSC_ARCHITECTURE_INTERFACE(NAME)                                                             \
+  std::string name() const override { return NAME; }                                                \
+  void read(const config::Section& design) override;                                                 \
+  void solve() override;                                                                             \
+  std::vector<RoleTemplate> roles() const override;                                                  \
+  LinkDelays default_links() const override;                                                         \
+  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;             \
+  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override; \
+  std::string canonical() const override;                                                            \
+  const model::JointModel* nominal_model(const std::string& role) const override
 
 /// Creates an architecture by name; nullptr if unknown.
 std::unique_ptr<Architecture> make_architecture(const std::string& name);

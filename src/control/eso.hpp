@@ -23,6 +23,7 @@
 
 #include <Eigen/Dense>
 
+#include "control/node_law.hpp"
 #include "design/eso_gains.hpp"
 
 namespace csc::control {
@@ -146,5 +147,47 @@ class ExtendedStateObserver {
 };
 
 static_assert(std::is_trivially_copyable_v<ExtendedStateObserver>);
+
+/// A node law whose law acts on the estimates of one extended state observer (Ch 3, 5, 12),
+/// which the node runs at its loop: started at the first period (x̂ = (y, 0, …) when
+/// `from_measurement`, else 0) and at every later period advanced over the time since the
+/// previous one with that period's observer input and output held (zero-order hold).
+template <class Law>
+class ObservedLawNode : public LawNode<Law> {
+ public:
+  ObservedLawNode(const Law& law, const ExtendedStateObserver& obs, bool from_measurement = true)
+      : LawNode<Law>(law), obs_(obs), from_measurement_(from_measurement) {}
+
+ protected:
+  /// Brings the estimates to this period (time t_s, measured position y).
+  void update_observer(double t_s, double y) noexcept {
+    if (!started_) {
+      obs_.reset();
+      if (from_measurement_) {
+        std::array<double, ExtendedStateObserver::kMax> x0{};
+        x0[0] = y;
+        obs_.reset(x0.data());
+      }
+      started_ = true;
+    } else {
+      obs_.advance(u_prev_, y_prev_, t_s - t_prev_);  // ZOH of the last period's input and output
+    }
+  }
+  /// Holds this period's observer input u and output y from t_s on.
+  void hold(double t_s, double u, double y) noexcept {
+    u_prev_ = u;
+    y_prev_ = y;
+    t_prev_ = t_s;
+  }
+  /// The observer input held last.
+  double held_input() const noexcept { return u_prev_; }
+
+  ExtendedStateObserver obs_;
+
+ private:
+  bool from_measurement_;
+  bool started_ = false;
+  double t_prev_ = 0.0, u_prev_ = 0.0, y_prev_ = 0.0;
+};
 
 }  // namespace csc::control

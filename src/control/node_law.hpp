@@ -10,6 +10,9 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
+#include <cstdint>
+#include <initializer_list>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -69,4 +72,56 @@ class NodeLaw {
   virtual std::vector<LawCounter> counters() const { return {}; }
 };
 
+/// Sets output `o` of a period to the values `v`: the primary ones, then `n_extra` extra
+/// (full-state) ones.
+inline void put_output(LawStep& io, std::size_t o, std::initializer_list<double> v, int n_extra = 0) noexcept {
+  seam::Sample& s = io.out[o];
+  s.n = static_cast<std::uint16_t>(static_cast<int>(v.size()) - n_extra);
+  s.n_extra = static_cast<std::uint16_t>(n_extra);
+  std::size_t i = 0;
+  for (double x : v) s.v[i++] = x;
+}
+
+/// Sets output `o` of a period to the `n` primary values at `v` (no extra values).
+inline void put_output(LawStep& io, std::size_t o, const double* v, int n) noexcept {
+  seam::Sample& s = io.out[o];
+  s.n = static_cast<std::uint16_t>(n);
+  s.n_extra = 0;
+  for (int i = 0; i < n; ++i) s.v[i] = v[i];
+}
+
+/// Records `v` as the period's first recorded signals (in record_columns() order).
+inline void put_record(LawStep& io, std::initializer_list<double> v) noexcept {
+  std::size_t i = 0;
+  for (double x : v) io.record[i++] = x;
+}
+
+/// A node law that holds one law object (its gains and model): the node classes of the
+/// architectures derive from it, or are declared by CSC_NODE_LAW when that is all they hold.
+template <class Law>
+class LawNode : public NodeLaw {
+ public:
+  explicit LawNode(const Law& law) : law_(law) {}
+  /// The law's gains and model.
+  const Law& law() const noexcept { return law_; }
+
+ protected:
+  Law law_;
+};
+
 }  // namespace csc::control
+
+/// Declares node law `CLASS`, a LawNode<LAW>; control/architectures/<name>.cpp defines its
+/// record_columns() and step() (the real-time path).
+#define CSC_NODE_LAW(CLASS, LAW)                             \
+  class CLASS final : public ::csc::control::LawNode<LAW> { \
+   public:                                                   \
+    using LawNode::LawNode;                                  \
+    CSC_NODE_LAW_INTERFACE;                                  \
+  }
+
+/// Declares, in a node law class, the two overrides its .cpp defines: record_columns() and
+/// step() (the real-time path).
+#define CSC_NODE_LAW_INTERFACE                                 \
+  std::vector<std::string> record_columns() const override;  \
+  void step(::csc::control::LawStep& io) noexcept override

@@ -6,7 +6,7 @@
 #include <random>
 
 #include "config/number_text.hpp"
-#include "control/csc_bilateral_arch.hpp"
+#include "control/architectures/csc_bilateral.hpp"
 #include "design/design_error.hpp"
 #include "runtime/offline_sim.hpp"
 #include "runtime/recording.hpp"

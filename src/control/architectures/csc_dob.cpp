@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 #include "design/csc_bilateral.hpp"
@@ -117,28 +118,18 @@ void CscDobArchitecture::read(const config::Section& d) {
   params_.lambda_m = d.number_or("lambda_m", 1.0, {"1/s", 0, 1e4, true, "s_m = x̂_m2 + λ_m x̂_m1"});
   params_.lambda_s = d.number_or("lambda_s", 1.0, {"1/s", 0, 1e4, true, "s_s = x̂_s2 + λ_s x̂_s1"});
   params_.T = d.number("T_s", {"s", 0, 10, false, "design delay T (Eq 9.9-9.15)"});
-  const config::Value* pv = d.raw("p");
-  if (pv && pv->is_scalar() && pv->scalar == "full_reflection") {
-    p_full_reflection_ = true;
-    // Eq (9.24): F_r/F_m = b_m r_m / (p (1 + T b_m r_m)) = 1
-    params_.p = design::full_reflection_pole(params_.master.b, params_.k_f * params_.k_e, params_.T);
-    if (!(params_.p > 0)) d.fail("p", "full_reflection gives p = " + g17(params_.p) + " ≤ 0 (k_f k_e must be > 0)");
-  } else {
-    params_.p = d.number("p", {"1/s", 0, 1e5, true, "composite-slave pole s = −p (Eq 9.20), or 'full_reflection'"});
-  }
+  // Eq (9.24): F_r/F_m = b_m r_m / (p (1 + T b_m r_m)) = 1
+  p_full_reflection_ = read_pole_or_full_reflection(
+      d, "composite-slave pole s = −p (Eq 9.20), or 'full_reflection'",
+      [&] { return design::full_reflection_pole(params_.master.b, params_.k_f * params_.k_e, params_.T); }, params_.p);
   params_.q = d.number("q", {"1/s", 0, 1e5, true, "composite-error pole s = −q (Eq 9.20)"});
   if (auto o = d.optional_section("observer", {"extended state observers, Eq (9.21)"})) {
     params_.master_observer = read_poly(*o, "master_poly", "[w2, w1, w0]: s^3 + w2 s^2 + w1 s + w0 (Eq 9.21)");
     params_.slave_observer = read_poly(*o, "slave_poly", "[r2, r1, r0]: s^3 + r2 s^2 + r1 s + r0 (Eq 9.21)");
   }
-  if (auto g = d.optional_section("gains", {"explicit gains (e.g. from a tuner): the conditions are then not solved"})) {
-    gains_given_ = true;
-    const config::NumberSpec any{"", -1e9, 1e9, false, "gain"};
-    given_.G2 = g->number("G2", any);
-    given_.k_m = g->number("k_m", any);
-    given_.k_s = g->number("k_s", any);
-    given_.r_s = g->number("r_s", any);
-    given_.r_m = g->number_or("r_m", params_.k_f * params_.k_e, {"", -1e9, 1e9, false, "default k_f k_e"});
+  given_.read(d, [&](const config::Section& g) {
+    design::CscDobGains G;
+    read_composite_gains(g, params_.k_f * params_.k_e, G);
     std::array<double, 3> Lm{}, Ls{};
     try {
       Lm = design::csc_dob_observer_gains(params_.master_observer);
@@ -149,23 +140,17 @@ void CscDobArchitecture::read(const config::Section& d) {
     const char* nm[] = {"l_m1", "l_m2", "l_m3"};
     const char* ns[] = {"l_s1", "l_s2", "l_s3"};
     for (int i = 0; i < 3; ++i) {
-      given_.L_m[static_cast<std::size_t>(i)] =
-          g->number_or(nm[i], Lm[static_cast<std::size_t>(i)], {"", -1e12, 1e12, false, "master observer gain (default: from master_poly)"});
-      given_.L_s[static_cast<std::size_t>(i)] =
-          g->number_or(ns[i], Ls[static_cast<std::size_t>(i)], {"", -1e12, 1e12, false, "slave observer gain (default: from slave_poly)"});
+      G.L_m[static_cast<std::size_t>(i)] =
+          g.number_or(nm[i], Lm[static_cast<std::size_t>(i)], {"", -1e12, 1e12, false, "master observer gain (default: from master_poly)"});
+      G.L_s[static_cast<std::size_t>(i)] =
+          g.number_or(ns[i], Ls[static_cast<std::size_t>(i)], {"", -1e12, 1e12, false, "slave observer gain (default: from slave_poly)"});
     }
-  }
+    return G;
+  });
 }
 
 void CscDobArchitecture::solve() {
-  if (gains_given_) {
-    design_ = {};
-    design_.gains = given_;
-    design_.regular = {given_};
-    design_.rule = "given in the trial file (design.gains); the design conditions were not solved";
-    return;
-  }
-  design_ = design::design_csc_dob(params_);
+  design_ = given_or_solved<design::CscDobDesign>(given_, [&] { return design::design_csc_dob(params_); });
 }
 
 std::vector<RoleTemplate> CscDobArchitecture::roles() const {
@@ -196,15 +181,9 @@ DesignReport CscDobArchitecture::analyse(const LinkDelays& delays, bool with_del
                                  {"l_s2", g.L_s[1], "1/s²"}, {"l_s3", g.L_s[2], "1/s³"}};
   };
   r.gains = gains_of(design_.gains);
-  for (const auto& g : design_.regular) r.solutions.push_back(gains_of(g));
-  for (const auto& d : design_.discarded) {
-    char b[200];
-    std::snprintf(b, sizeof b, "G2=%.6g k_m=%.6g k_s=%.6g r_s=%.6g: ", d.gains.G2, d.gains.k_m, d.gains.k_s, d.gains.r_s);
-    r.discarded.push_back(b + d.reason);
-  }
-  r.choice_rule = design_.rule;
-  if (!design_.search.empty()) r.choice_rule += " [" + design_.search + "]";
-  if (gains_given_) {
+  report_roots(design_, gains_of, [](const auto& g) { return composite_root_label(g.G2, g.k_m, g.k_s, g.r_s); }, r);
+  r.choice_rule = rule_with_search(design_.rule, design_.search);
+  if (given_.given()) {
     try {
       const Eigen::Vector4d res = design::csc_dob_residuals(P, design_.gains);
       char b[200];
@@ -217,8 +196,7 @@ DesignReport CscDobArchitecture::analyse(const LinkDelays& delays, bool with_del
   }
   if (p_full_reflection_) r.warnings.push_back("p chosen for full force reflection: p = b_m r_m / (1 + T b_m r_m) (Eq 9.24)");
 
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
   const CscDobMasterLaw ml = make_csc_dob_master_law(P, design_.gains);
   const CscDobSlaveLaw sl = make_csc_dob_slave_law(P, design_.gains);
   const CscDobObserver mo = make_csc_dob_master_observer(P, design_.gains);
@@ -236,8 +214,7 @@ DesignReport CscDobArchitecture::analyse(const LinkDelays& delays, bool with_del
                     {"d_m_hat_per_N", x(4), "rad/s²/N"},
                     {"d_s_hat_per_N", x(9), "rad/s²/N"},
                     {"F_r_over_F_m_closed_form", design::csc_dob_reflected_force_ratio(P), ""}};
-  if (std::abs(T_ms - P.T) > 1e-12 || std::abs(T_sm - P.T) > 1e-12)
-    r.warnings.push_back("the injected delays differ from the design delay T = " + g17(P.T) + " s");
+  warn_off_design_delay({T_ms, T_sm}, P.T, r);
   return r;
 }
 
@@ -265,9 +242,7 @@ std::string CscDobArchitecture::canonical() const {
 }
 
 const model::JointModel* CscDobArchitecture::nominal_model(const std::string& role) const {
-  if (role == "master") return &params_.master;
-  if (role == "slave") return &params_.slave;
-  return nullptr;
+  return bilateral_model(role, params_.master, params_.slave);
 }
 
 std::vector<std::string> CscDobMasterNodeLaw::record_columns() const {
@@ -284,24 +259,10 @@ void CscDobMasterNodeLaw::step(LawStep& io) noexcept {
   obs_.hold_input(u);
   const double F_r = law_.reflected_force(s_s_d);
   io.command[0] = u;
-  for (int o = 0; o < 3; ++o) {
-    io.out[static_cast<std::size_t>(o)].n = 1;
-    io.out[static_cast<std::size_t>(o)].n_extra = 0;
-  }
-  io.out[0].v[0] = s_m;
-  io.out[1].v[0] = F_m;
-  io.out[2].v[0] = F_r;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = obs_.position();
-  r[3] = obs_.velocity();
-  r[4] = obs_.disturbance();
-  r[5] = s_m;
-  r[6] = s_s_d;
-  r[7] = F_m;
-  r[8] = F_r;
-  r[9] = u;
+  put_output(io, 0, {s_m});
+  put_output(io, 1, {F_m});
+  put_output(io, 2, {F_r});
+  put_record(io, {x1, x2, obs_.position(), obs_.velocity(), obs_.disturbance(), s_m, s_s_d, F_m, F_r, u});
 }
 
 std::vector<std::string> CscDobSlaveNodeLaw::record_columns() const {
@@ -317,20 +278,9 @@ void CscDobSlaveNodeLaw::step(LawStep& io) noexcept {
   const double u = law_.input(obs_.x, s_m_d, F_m_d);  // Eq (9.10)
   obs_.hold_input(u);
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = s_s;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = obs_.position();
-  r[3] = obs_.velocity();
-  r[4] = obs_.disturbance();
-  r[5] = s_s;
-  r[6] = s_m_d;
-  r[7] = F_m_d;
-  r[8] = io.device->force[0];  // the environment force the device measures
-  r[9] = u;
+  put_output(io, 0, {s_s});
+  // the environment force the device measures (io.device->force[0])
+  put_record(io, {x1, x2, obs_.position(), obs_.velocity(), obs_.disturbance(), s_s, s_m_d, F_m_d, io.device->force[0], u});
 }
 
 std::unique_ptr<Architecture> make_csc_dob_architecture() { return std::make_unique<CscDobArchitecture>(); }

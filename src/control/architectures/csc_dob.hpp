@@ -30,6 +30,7 @@
 #include <Eigen/Dense>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/architectures/csc_dob_observer.hpp"
 #include "design/csc_dob.hpp"
 #include "design/delay_system.hpp"
@@ -81,15 +82,7 @@ CscDobLoop build_csc_dob_loop(const CscDobMasterLaw& ml, const CscDobObserver& m
 
 class CscDobArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "csc_dob"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("csc_dob");
 
   const design::CscDobParams& params() const noexcept { return params_; }
   const design::CscDobDesign& design() const noexcept { return design_; }
@@ -97,8 +90,7 @@ class CscDobArchitecture final : public Architecture {
  private:
   design::CscDobParams params_;
   bool p_full_reflection_ = false;
-  bool gains_given_ = false;
-  design::CscDobGains given_{};
+  GivenGains<design::CscDobGains> given_;  ///< design.gains: used as they are, conditions not solved
   design::CscDobDesign design_;
 };
 

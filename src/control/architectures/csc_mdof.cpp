@@ -6,12 +6,12 @@
 #include <array>
 #include <complex>
 #include <cmath>
-#include <cstdio>
 #include <functional>
 #include <limits>
 #include <random>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 #include "model/two_link_arm_keys.hpp"
@@ -24,12 +24,6 @@ constexpr int kJoints = 2;  // two-link arms (Eq 8.1-8.4)
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 using config::g17;
-
-std::string g6(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
 
 // One number for every joint, or a list of one per joint.
 Eigen::VectorXd per_joint(const config::Section& s, const char* key, const config::NumberSpec& spec) {
@@ -236,27 +230,28 @@ void CscMdofArchitecture::read(const config::Section& d) {
                                       {"required: an infeasible Eq 8.24 is a design error (default when T_s > 0, Remark "
                                        "8.2); report: a warning"});
   lmi_required_ = lmi == "required";
-  if (auto g = d.optional_section("gains", {"explicit gains per joint (the report's names): Theorem 8.1 is not solved"})) {
-    gains_given_ = true;
+  given_.read(d, [&](const config::Section& g) {
     const config::NumberSpec any{"", -1e9, 1e9, false, "gain"};
-    given_.K_m.resize(kJoints);
-    given_.K_s.resize(kJoints);
-    given_.R_s.resize(kJoints);
-    given_.G2.resize(kJoints);
-    given_.R_m.resize(kJoints);
+    design::CscMdofGains G;
+    G.K_m.resize(kJoints);
+    G.K_s.resize(kJoints);
+    G.R_s.resize(kJoints);
+    G.G2.resize(kJoints);
+    G.R_m.resize(kJoints);
     for (int j = 0; j < kJoints; ++j) {
-      given_.K_m(j) = g->number(jname("K_m", j), any);
-      given_.K_s(j) = g->number(jname("K_s", j), any);
-      given_.R_s(j) = g->number(jname("R_s", j), any);
-      given_.G2(j) = g->number(jname("G2", j), any);
-      given_.R_m(j) = g->number_or(jname("R_m", j), P.k_f(j) * P.k_e(j), {"", -1e9, 1e9, false, "default k_f k_e"});
+      G.K_m(j) = g.number(jname("K_m", j), any);
+      G.K_s(j) = g.number(jname("K_s", j), any);
+      G.R_s(j) = g.number(jname("R_s", j), any);
+      G.G2(j) = g.number(jname("G2", j), any);
+      G.R_m(j) = g.number_or(jname("R_m", j), P.k_f(j) * P.k_e(j), {"", -1e9, 1e9, false, "default k_f k_e"});
     }
-  }
+    return G;
+  }, "explicit gains per joint (the report's names): Theorem 8.1 is not solved");
 }
 
 void CscMdofArchitecture::solve() {
-  if (gains_given_) {
-    design_ = design::analyse_csc_mdof_gains(params_, given_);
+  if (given_.given()) {
+    design_ = design::analyse_csc_mdof_gains(params_, given_.value());
     design_.rule = "given in the trial file (design.gains); Theorem 8.1 was not solved";
   } else {
     design_ = design::design_csc_mdof(params_);
@@ -296,10 +291,10 @@ CscMdofSlaveLaw CscMdofArchitecture::slave_law() const noexcept {
   return s;
 }
 
-DesignReport CscMdofArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
-  DesignReport r;
-  r.architecture = name();
-  const auto& P = params_;
+namespace {
+
+void report_parameters(const design::CscMdofParams& P, const model::TwoLinkArmParams& master_arm,
+                       const model::TwoLinkArmParams& slave_arm, DesignReport& r) {
   for (int j = 0; j < kJoints; ++j) {
     r.parameters.push_back({jname("B_m", j), P.B_m(j), "rad/(s²·N·m)"});
     r.parameters.push_back({jname("B_s", j), P.B_s(j), "rad/(s²·N·m)"});
@@ -311,14 +306,23 @@ DesignReport CscMdofArchitecture::analyse(const LinkDelays& delays, bool with_de
     r.parameters.push_back({jname("q", j), P.q(j), "1/s"});
   }
   r.parameters.push_back({"T", P.T, "s"});
-  for (const auto* a : {&master_arm_, &slave_arm_}) {
-    const std::string w = a == &master_arm_ ? "master_" : "slave_";
+  for (const auto* a : {&master_arm, &slave_arm}) {
+    const std::string w = a == &master_arm ? "master_" : "slave_";
     r.parameters.push_back({w + "m1", a->m1_kg, "kg"});
     r.parameters.push_back({w + "m2", a->m2_kg, "kg"});
     r.parameters.push_back({w + "l1", a->l1_m, "m"});
     r.parameters.push_back({w + "l2", a->l2_m, "m"});
     r.parameters.push_back({w + "g", a->g_m_s2, "m/s²"});
   }
+}
+
+}  // namespace
+
+DesignReport CscMdofArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
+  DesignReport r;
+  r.architecture = name();
+  const auto& P = params_;
+  report_parameters(P, master_arm_, slave_arm_, r);
   const auto& g = design_.gains;
   for (int j = 0; j < kJoints; ++j) {
     r.gains.push_back({jname("K_m", j), g.K_m(j), "1/s"});
@@ -329,13 +333,11 @@ DesignReport CscMdofArchitecture::analyse(const LinkDelays& delays, bool with_de
   }
   r.solutions.push_back(r.gains);
   r.choice_rule = design_.rule;
-  if (gains_given_) {
-    const double res = design::csc_mdof_residuals(P, g).cwiseAbs().maxCoeff();
-    r.warnings.push_back("given gains: largest residual of Theorem 8.1's conditions " + g6(res) + " 1/s");
-  }
+  if (given_.given())
+    r.warnings.push_back(given_gains_residual("residual of Theorem 8.1's conditions",
+                                              design::csc_mdof_residuals(P, g).cwiseAbs().maxCoeff(), 6) + " 1/s");
 
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
   // The loop the runtime laws make on the arms they cancel (nominal = simulated arm), with the
   // nominal environment (measured and cancelled, so it does not enter the loop).
   const CscMdofMasterLaw m = master_law();
@@ -381,8 +383,7 @@ DesignReport CscMdofArchitecture::analyse(const LinkDelays& delays, bool with_de
     r.steady_state.push_back({"F_r_j" + std::to_string(j + 1) + "_per_Nm", F_r(j), ""});
     r.steady_state.push_back({"s_m_j" + std::to_string(j + 1) + "_eq8_15", sc(j, 0), "rad/s/(N·m)"});
   }
-  if (std::abs(T_ms - P.T) > 1e-12 || std::abs(T_sm - P.T) > 1e-12)
-    r.warnings.push_back("the injected delays differ from the design delay T = " + g17(P.T) + " s");
+  warn_off_design_delay({T_ms, T_sm}, P.T, r);
   return r;
 }
 

@@ -37,6 +37,7 @@
 #include <Eigen/Dense>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "design/csc_mdof.hpp"
 #include "design/delay_system.hpp"
 #include "model/two_link_arm.hpp"
@@ -115,15 +116,7 @@ CscMdofLoop build_csc_mdof_loop(const CscMdofMasterLaw& master, const CscMdofSla
 
 class CscMdofArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "csc_mdof"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("csc_mdof");
 
   const design::CscMdofParams& params() const noexcept { return params_; }
   const design::CscMdofDesign& design() const noexcept { return design_; }
@@ -136,8 +129,7 @@ class CscMdofArchitecture final : public Architecture {
   design::CscMdofParams params_;
   model::TwoLinkArmParams master_arm_{}, slave_arm_{};
   bool lmi_required_ = true;
-  bool gains_given_ = false;
-  design::CscMdofGains given_;
+  GivenGains<design::CscMdofGains> given_;  ///< design.gains: used as they are, Theorem 8.1 not solved
   design::CscMdofDesign design_;
 };
 
@@ -145,26 +137,10 @@ class CscMdofArchitecture final : public Architecture {
 /// composite, out[1] operator force forwarded, out[2] reflected force (2 each). The device
 /// command is u_m + F_m: the operator's torque of Eq 8.1, which a simulated master arm does
 /// not receive physically (as Ch 6/7's laws add F_m to the command).
-class CscMdofMasterNodeLaw final : public NodeLaw {
- public:
-  explicit CscMdofMasterNodeLaw(const CscMdofMasterLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  CscMdofMasterLaw law_;
-};
+CSC_NODE_LAW(CscMdofMasterNodeLaw, CscMdofMasterLaw);
 
 /// Slave node law. Ports: in[0] master composite, in[1] operator force (delayed, 2 each);
 /// out[0] slave composite (2). F_e = the device's force channel.
-class CscMdofSlaveNodeLaw final : public NodeLaw {
- public:
-  explicit CscMdofSlaveNodeLaw(const CscMdofSlaveLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  CscMdofSlaveLaw law_;
-};
+CSC_NODE_LAW(CscMdofSlaveNodeLaw, CscMdofSlaveLaw);
 
 }  // namespace csc::control

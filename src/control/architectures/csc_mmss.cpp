@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "design/lmi.hpp"
 #include "control/operator_law.hpp"
@@ -17,17 +18,6 @@ namespace {
 
 using config::g17;
 
-std::string J(int j) { return std::to_string(j + 1); }
-
-model::JointModel read_joint(const config::Section& s) {
-  model::JointModel m;
-  m.a1 = s.number("a1", {"1/s²", -1e6, 1e6, false, "x2' = a1 x1 + a2 x2 + b u (Eq 10.1)"});
-  m.a2 = s.number("a2", {"1/s", -1e6, 1e6, false, "x2' = a1 x1 + a2 x2 + b u (Eq 10.1)"});
-  m.b = s.number("b", {"(rad/s²)/input", -1e6, 1e6, false, "input gain, non-zero"});
-  if (m.b == 0.0) s.fail("b", "the input gain must not be 0");
-  return m;
-}
-
 // k numbers, or one number for all k (when `scalar_ok`).
 Eigen::VectorXd read_k(const config::Section& d, const std::string& key, int k, const config::NumberSpec& spec,
                        bool scalar_ok, const double* fallback = nullptr) {
@@ -37,18 +27,6 @@ Eigen::VectorXd read_k(const config::Section& d, const std::string& key, int k, 
   if (static_cast<int>(v.size()) != k)
     d.fail(key, "expected " + std::to_string(k) + " values (one per master), got " + std::to_string(v.size()));
   return Eigen::Map<const Eigen::VectorXd>(v.data(), k);
-}
-
-bool is_master(const std::string& node, const std::string& prefix, int k, int* j) {
-  if (node.rfind(prefix, 0) != 0 || node.size() == prefix.size()) return false;
-  const std::string rest = node.substr(prefix.size());
-  for (char ch : rest)
-    if (ch < '0' || ch > '9') return false;
-  if (rest.size() > 2) return false;
-  const int v = std::stoi(rest);
-  if (v < 1 || v > k || rest[0] == '0') return false;
-  *j = v - 1;
-  return true;
 }
 
 }  // namespace
@@ -142,9 +120,9 @@ void CscMmssArchitecture::read(const config::Section& d) {
     d.fail("masters", "expected 1 to " + std::to_string(kMmssMaxMasters) + " masters (the slave has " +
                           std::to_string(kMaxPorts) + " input ports, two per master), got " + std::to_string(ms.size()));
   P.masters.clear();
-  for (const auto& m : ms) P.masters.push_back(read_joint(m));
+  for (const auto& m : ms) P.masters.push_back(read_joint(m, "Eq 10.1", "input gain, non-zero"));
   const int k = P.k();
-  P.slave = read_joint(d.section("slave", {"nominal slave joint model (Eq 10.1)"}));
+  P.slave = read_joint(d.section("slave", {"nominal slave joint model (Eq 10.1)"}), "Eq 10.1", "input gain, non-zero");
   const config::Section env = d.section("environment", {"nominal environment F_e = k_e x + b_e ẋ"});
   P.k_e = env.number("k_e", {"N·m/rad", 0, 1e6, false, "environment stiffness; r_mj = k_e (Sec 10.1)"});
   P.b_e = env.number_or("b_e", 0.0, {"N·m·s/rad", 0, 1e6, false, "environment damping (compensated in the slave law)"});
@@ -157,25 +135,27 @@ void CscMmssArchitecture::read(const config::Section& d) {
   P.T_m = read_k(d, "T_m", k, {"s", 0, 10, false, "design delays slave → master j (T_mj^1, Eq 10.13)"}, true);
   P.T_s = read_k(d, "T_s", k, {"s", 0, 10, false, "design delays master j → slave (T_s1^j, Eq 10.13)"}, true);
   P.q = d.number("q", {"1/s", 0, 1e5, true, "composite-error pole s = −q (Ch 10 does not state it)"});
-  if (auto g = d.optional_section("gains", {"explicit gains (e.g. from a tuner): the conditions are then not solved"})) {
-    gains_given_ = true;
+  given_.read(d, [&](const config::Section& gs) {
+    const config::Section* g = &gs;
     const config::NumberSpec any{"", -1e9, 1e9, false, "gain"};
-    given_.k_s = g->number("k_s", any);
+    design::CscMmssGains G;
+    G.k_s = g->number("k_s", any);
     // Either a list (r_s: [..]) or the report's names one by one (r_s1, r_s2, …: csc-tune).
     auto vec = [&](const std::string& key) {
       bool any_single = false;
-      for (int j = 0; j < k; ++j) any_single = any_single || g->has(key + J(j));
+      for (int j = 0; j < k; ++j) any_single = any_single || g->has(key + one_based(j));
       if (g->has(key) && any_single) g->fail(key, "give " + key + " as a list or as " + key + "1.." + key + std::to_string(k) + ", not both");
       if (!any_single) return read_k(*g, key, k, any, false);
       Eigen::VectorXd v(k);
-      for (int j = 0; j < k; ++j) v(j) = g->number(key + J(j), any);
+      for (int j = 0; j < k; ++j) v(j) = g->number(key + one_based(j), any);
       return v;
     };
-    given_.r_s = vec("r_s");
-    given_.g_s = vec("g_s");
-    given_.r_m = Eigen::VectorXd::Constant(k, P.k_e);
-    given_.g_m = P.g_m;
-  }
+    G.r_s = vec("r_s");
+    G.g_s = vec("g_s");
+    G.r_m = Eigen::VectorXd::Constant(k, P.k_e);
+    G.g_m = P.g_m;
+    return G;
+  });
   try {
     design::check_csc_mmss_params(P);
   } catch (const design::DesignError& e) {
@@ -184,14 +164,14 @@ void CscMmssArchitecture::read(const config::Section& d) {
 }
 
 void CscMmssArchitecture::solve() {
-  if (gains_given_) {
+  if (given_.given()) {
     try {
       design_ = design::design_csc_mmss(params_);  // for the report only
     } catch (const design::DesignError& e) {
       design_ = {};
       design_.warnings.push_back(std::string("the design conditions have no solution here: ") + e.what());
     }
-    gains_ = given_;
+    gains_ = given_.value();
     return;
   }
   design_ = design::design_csc_mmss(params_);
@@ -203,7 +183,7 @@ std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
   const int k = params_.k();
   std::vector<RoleTemplate> r;
   for (int j = 0; j < k; ++j) {
-    const std::string op = "operator" + J(j), ma = "master" + J(j);
+    const std::string op = "operator" + one_based(j), ma = "master" + one_based(j);
     RoleTemplate t;
     t.role = "operator";
     t.name = op;
@@ -212,7 +192,7 @@ std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
     r.push_back(t);
   }
   for (int j = 0; j < k; ++j) {
-    const std::string op = "operator" + J(j), ma = "master" + J(j);
+    const std::string op = "operator" + one_based(j), ma = "master" + one_based(j);
     RoleTemplate t;
     t.role = "master";
     t.name = ma;
@@ -227,7 +207,7 @@ std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
   s.role = "slave";
   s.name = "slave";
   for (int j = 0; j < k; ++j) {
-    const std::string ma = "master" + J(j);
+    const std::string ma = "master" + one_based(j);
     s.inputs.push_back({ma + "_composite", "csc_mmss_master_composite", K::Composite, ma, 1, true});
     s.inputs.push_back({ma + "_force", "csc_mmss_master_force", K::Force, ma, 1, true});
   }
@@ -239,7 +219,7 @@ std::vector<RoleTemplate> CscMmssArchitecture::roles() const {
 LinkDelays CscMmssArchitecture::default_links() const {
   LinkDelays l;
   for (int j = 0; j < params_.k(); ++j) {
-    const std::string op = "operator" + J(j), ma = "master" + J(j);
+    const std::string op = "operator" + one_based(j), ma = "master" + one_based(j);
     l[op + "_to_" + ma] = 0.0;
     l[ma + "_to_" + op] = 0.0;
     l[ma + "_to_slave"] = params_.T_s(j);
@@ -247,6 +227,91 @@ LinkDelays CscMmssArchitecture::default_links() const {
   }
   return l;
 }
+
+namespace {
+
+void report_parameters(const design::CscMmssParams& P, DesignReport& r) {
+  const int k = P.k();
+  for (int j = 0; j < k; ++j) {
+    const auto& m = P.masters[static_cast<std::size_t>(j)];
+    r.parameters.push_back({"a_m1_" + one_based(j), m.a1, "1/s²"});
+    r.parameters.push_back({"a_m2_" + one_based(j), m.a2, "1/s"});
+    r.parameters.push_back({"b_m_" + one_based(j), m.b, ""});
+  }
+  r.parameters.insert(r.parameters.end(), {{"a_s1", P.slave.a1, "1/s²"}, {"a_s2", P.slave.a2, "1/s"}, {"b_s", P.slave.b, ""},
+                                           {"k_e", P.k_e, "N·m/rad"}, {"b_e", P.b_e, "N·m·s/rad"}});
+  for (int j = 0; j < k; ++j) {
+    r.parameters.push_back({"alpha_1" + one_based(j), P.alpha(j), ""});
+    r.parameters.push_back({"g_m" + one_based(j), P.g_m(j), ""});
+    r.parameters.push_back({"lambda_m" + one_based(j), P.lambda_m(j), "1/s"});
+    r.parameters.push_back({"T_m" + one_based(j), P.T_m(j), "s"});
+    r.parameters.push_back({"T_s" + one_based(j), P.T_s(j), "s"});
+  }
+  r.parameters.push_back({"lambda_s", P.lambda_s, "1/s"});
+  r.parameters.push_back({"q", P.q, "1/s"});
+}
+
+// Verdict with the k − 1 marginal modes: they are exact (det Δ(s) = s^(k−1) h(s) for the
+// composite loop, Eq 10.6), so classify the roots other than the k − 1 nearest s = 0.
+// Returns how many roots sit at s = 0; `rest` is the abscissa of the others.
+int classify_marginal(std::vector<std::complex<double>> roots, int k, std::string& verdict, double& rest) {
+  std::sort(roots.begin(), roots.end(), [](auto a, auto b) { return std::abs(a) < std::abs(b); });
+  int zeros = 0;
+  rest = -INFINITY;
+  for (const auto& s : roots) {
+    if (zeros < k - 1 && std::abs(s) < 1e-6) ++zeros;
+    else rest = std::max(rest, s.real());
+  }
+  if (k > 1 && zeros == k - 1 && rest < -kLoopVerdictTol)
+    verdict = "marginal";
+  else if (rest > kLoopVerdictTol || (zeros < k - 1 && k > 1))
+    verdict = "unstable";
+  else if (k == 1 && rest < -kLoopVerdictTol)
+    verdict = "stable";
+  return zeros;
+}
+
+void report_marginal_verdicts(int k, DesignReport& r) {
+  double taylor_rest = 0, delayed_rest = 0;
+  const int tz = classify_marginal(r.taylor_poles, k, r.taylor_verdict, taylor_rest);
+  const int dz = classify_marginal(r.delayed_roots, k, r.delayed_verdict, delayed_rest);
+  r.truly_unstable = (r.taylor_verdict == "stable" || r.taylor_verdict == "marginal") && r.delayed_verdict == "unstable";
+  if (k > 1) {
+    char b[320];
+    std::snprintf(b, sizeof b,
+                  "verdict 'marginal': %d Taylor and %d true delayed roots at s = 0 (expected k − 1 = %d, no k_m in "
+                  "Eq 10.3); the other roots: Taylor abscissa %.6g, delayed %.6g 1/s",
+                  tz, dz, k - 1, taylor_rest, delayed_rest);
+    r.warnings.push_back(b);
+  }
+}
+
+// Rest state for equal forces F_m^j/(g_mj r_mj) (F_m^1 = 1 N): the probed loop has a
+// (k − 1)-dimensional family of rest states; take the least-norm one and check it solves.
+void report_rest_state(const design::CscMmssParams& P, const design::CscMmssGains& g, const std::vector<MmssMasterLaw>& ms,
+                       const MmssSlaveLaw& sl, const MmssLoop& loop, DesignReport& r) {
+  const int k = P.k();
+  Eigen::VectorXd F(k);
+  for (int j = 0; j < k; ++j) F(j) = (g.g_m(j) * g.r_m(j)) / (g.g_m(0) * g.r_m(0));
+  Eigen::MatrixXd A = loop.system.A0;
+  for (const auto& d : loop.system.delayed) A += d.A;
+  const Eigen::VectorXd x = A.completeOrthogonalDecomposition().solve(-loop.B * F);
+  const double res = (A * x + loop.B * F).cwiseAbs().maxCoeff();
+  const int xs = 2 * k;
+  r.steady_state.push_back({"x_s1_per_N (equal forces)", x(xs), "rad/N"});
+  r.steady_state.push_back({"F_e_per_N", P.k_e * x(xs) + P.b_e * x(xs + 1), ""});
+  double wsum = 0;
+  for (int j = 0; j < k; ++j) {
+    r.steady_state.push_back({"F_m" + one_based(j) + "_per_N", F(j), ""});
+    r.steady_state.push_back({"F_r" + one_based(j) + "_per_N", ms[static_cast<std::size_t>(j)].reflected_force(sl.composite(x(xs), x(xs + 1))), ""});
+    wsum += P.alpha(j) * ms[static_cast<std::size_t>(j)].composite(x(2 * j), x(2 * j + 1));
+  }
+  r.steady_state.push_back({"sum_alpha_s_m_minus_s_s", wsum - sl.composite(x(xs), x(xs + 1)), ""});
+  r.steady_state.push_back({"rest_residual", res, ""});
+  if (res > 1e-9) r.warnings.push_back("no rest state under equal forces (residual " + g17(res) + ")");
+}
+
+}  // namespace
 
 DesignReport CscMmssArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
   const auto& P = params_;
@@ -264,49 +329,29 @@ DesignReport CscMmssArchitecture::analyse(const LinkDelays& delays, bool with_de
   } catch (const design::DesignError& e) {
     r.theorem += std::string(". No Lyapunov certificate: ") + e.what();
   }
-  for (int j = 0; j < k; ++j) {
-    const auto& m = P.masters[static_cast<std::size_t>(j)];
-    r.parameters.push_back({"a_m1_" + J(j), m.a1, "1/s²"});
-    r.parameters.push_back({"a_m2_" + J(j), m.a2, "1/s"});
-    r.parameters.push_back({"b_m_" + J(j), m.b, ""});
-  }
-  r.parameters.insert(r.parameters.end(), {{"a_s1", P.slave.a1, "1/s²"}, {"a_s2", P.slave.a2, "1/s"}, {"b_s", P.slave.b, ""},
-                                           {"k_e", P.k_e, "N·m/rad"}, {"b_e", P.b_e, "N·m·s/rad"}});
-  for (int j = 0; j < k; ++j) {
-    r.parameters.push_back({"alpha_1" + J(j), P.alpha(j), ""});
-    r.parameters.push_back({"g_m" + J(j), P.g_m(j), ""});
-    r.parameters.push_back({"lambda_m" + J(j), P.lambda_m(j), "1/s"});
-    r.parameters.push_back({"T_m" + J(j), P.T_m(j), "s"});
-    r.parameters.push_back({"T_s" + J(j), P.T_s(j), "s"});
-  }
-  r.parameters.push_back({"lambda_s", P.lambda_s, "1/s"});
-  r.parameters.push_back({"q", P.q, "1/s"});
+  report_parameters(P, r);
   auto gains_of = [&](const design::CscMmssGains& x) {
     std::vector<Quantity> v{{"k_s", x.k_s, "1/s"}};
-    for (int j = 0; j < k; ++j) v.push_back({"r_s" + J(j), x.r_s(j), ""});
-    for (int j = 0; j < k; ++j) v.push_back({"g_s" + J(j), x.g_s(j), ""});
-    for (int j = 0; j < k; ++j) v.push_back({"r_m" + J(j), x.r_m(j), ""});
+    for (int j = 0; j < k; ++j) v.push_back({"r_s" + one_based(j), x.r_s(j), ""});
+    for (int j = 0; j < k; ++j) v.push_back({"g_s" + one_based(j), x.g_s(j), ""});
+    for (int j = 0; j < k; ++j) v.push_back({"r_m" + one_based(j), x.r_m(j), ""});
     return v;
   };
   r.gains = gains_of(g);
   for (const auto& s : design_.solutions) r.solutions.push_back(gains_of(s.gains));
-  r.choice_rule = gains_given_ ? "given in the trial file (design.gains); the design conditions were not solved"
-                               : design_.rule + "; search: " + design_.search;
+  r.choice_rule = given_.given() ? kGivenGainsRule : design_.rule + "; search: " + design_.search;
   r.warnings = design_.warnings;
-  if (gains_given_) {
-    const Eigen::VectorXd res = design::csc_mmss_residuals(P, g);
-    char b[160];
-    std::snprintf(b, sizeof b, "given gains: largest residual of the 2k+1 design conditions %.3g", res.cwiseAbs().maxCoeff());
-    r.warnings.push_back(b);
-  }
+  if (given_.given())
+    r.warnings.push_back(given_gains_residual("residual of the 2k+1 design conditions",
+                                              design::csc_mmss_residuals(P, g).cwiseAbs().maxCoeff()));
 
   Eigen::VectorXd T_m(k), T_s(k);
   bool differ = false;
   for (int j = 0; j < k; ++j) {
-    T_m(j) = delays.at("slave_to_master" + J(j));
-    T_s(j) = delays.at("master" + J(j) + "_to_slave");
-    r.analysed_delays.push_back({"T_slave_to_master" + J(j), T_m(j), "s"});
-    r.analysed_delays.push_back({"T_master" + J(j) + "_to_slave", T_s(j), "s"});
+    T_m(j) = delays.at("slave_to_master" + one_based(j));
+    T_s(j) = delays.at("master" + one_based(j) + "_to_slave");
+    r.analysed_delays.push_back({"T_slave_to_master" + one_based(j), T_m(j), "s"});
+    r.analysed_delays.push_back({"T_master" + one_based(j) + "_to_slave", T_s(j), "s"});
     differ = differ || std::abs(T_m(j) - P.T_m(j)) > 1e-12 || std::abs(T_s(j) - P.T_s(j)) > 1e-12;
   }
   if (differ) r.warnings.push_back("the injected delays differ from the design delays");
@@ -320,65 +365,14 @@ DesignReport CscMmssArchitecture::analyse(const LinkDelays& delays, bool with_de
   analyse_loop(loop.system, with_delay_margin && k == 1, r, 8 + k);
   if (with_delay_margin && k > 1)
     r.warnings.push_back("delay margin not computed: k − 1 roots sit at s = 0 for every delay (marginal modes)");
-  // Verdict with the k − 1 marginal modes: they are exact (det Δ(s) = s^(k−1) h(s) for the
-  // composite loop), so classify the roots other than the k − 1 nearest s = 0.
-  auto classify = [&](std::vector<std::complex<double>> roots, std::string& verdict, double* rest_abscissa) {
-    std::sort(roots.begin(), roots.end(), [](auto a, auto b) { return std::abs(a) < std::abs(b); });
-    int zeros = 0;
-    double rest = -INFINITY;
-    for (const auto& s : roots) {
-      if (zeros < k - 1 && std::abs(s) < 1e-6) ++zeros;
-      else rest = std::max(rest, s.real());
-    }
-    if (rest_abscissa) *rest_abscissa = rest;
-    if (k > 1 && zeros == k - 1 && rest < -kLoopVerdictTol)
-      verdict = "marginal";
-    else if (rest > kLoopVerdictTol || (zeros < k - 1 && k > 1))
-      verdict = "unstable";
-    else if (k == 1 && rest < -kLoopVerdictTol)
-      verdict = "stable";
-    return zeros;
-  };
-  double taylor_rest = 0, delayed_rest = 0;
-  const int tz = classify(r.taylor_poles, r.taylor_verdict, &taylor_rest);
-  const int dz = classify(r.delayed_roots, r.delayed_verdict, &delayed_rest);
-  r.truly_unstable = (r.taylor_verdict == "stable" || r.taylor_verdict == "marginal") && r.delayed_verdict == "unstable";
-  if (k > 1) {
-    char b[320];
-    std::snprintf(b, sizeof b,
-                  "verdict 'marginal': %d Taylor and %d true delayed roots at s = 0 (expected k − 1 = %d, no k_m in "
-                  "Eq 10.3); the other roots: Taylor abscissa %.6g, delayed %.6g 1/s",
-                  tz, dz, k - 1, taylor_rest, delayed_rest);
-    r.warnings.push_back(b);
-  }
-  // Rest state for equal forces F_m^j/(g_mj r_mj) (F_m^1 = 1 N): the probed loop has a
-  // (k − 1)-dimensional family of rest states; take the least-norm one and check it solves.
-  Eigen::VectorXd F(k);
-  for (int j = 0; j < k; ++j) F(j) = (g.g_m(j) * g.r_m(j)) / (g.g_m(0) * g.r_m(0));
-  Eigen::MatrixXd A = loop.system.A0;
-  for (const auto& d : loop.system.delayed) A += d.A;
-  const Eigen::VectorXd x = A.completeOrthogonalDecomposition().solve(-loop.B * F);
-  const double res = (A * x + loop.B * F).cwiseAbs().maxCoeff();
-  const int xs = 2 * k;
-  r.steady_state.push_back({"x_s1_per_N (equal forces)", x(xs), "rad/N"});
-  r.steady_state.push_back({"F_e_per_N", P.k_e * x(xs) + P.b_e * x(xs + 1), ""});
-  double wsum = 0;
-  for (int j = 0; j < k; ++j) {
-    r.steady_state.push_back({"F_m" + J(j) + "_per_N", F(j), ""});
-    r.steady_state.push_back({"F_r" + J(j) + "_per_N", ms[static_cast<std::size_t>(j)].reflected_force(sl.composite(x(xs), x(xs + 1))), ""});
-    wsum += P.alpha(j) * ms[static_cast<std::size_t>(j)].composite(x(2 * j), x(2 * j + 1));
-  }
-  r.steady_state.push_back({"sum_alpha_s_m_minus_s_s", wsum - sl.composite(x(xs), x(xs + 1)), ""});
-  r.steady_state.push_back({"rest_residual", res, ""});
-  if (res > 1e-9) r.warnings.push_back("no rest state under equal forces (residual " + g17(res) + ")");
+  report_marginal_verdicts(k, r);
+  report_rest_state(P, g, ms, sl, loop, r);
   return r;
 }
 
 std::unique_ptr<NodeLaw> CscMmssArchitecture::make_law(const std::string& node, const config::Section& section) const {
-  int j = 0;
-  if (is_master(node, "operator", params_.k(), &j))
-    return make_operator_law(section, 1);
-  if (is_master(node, "master", params_.k(), &j))
+  if (node_index(node, "operator", params_.k()) >= 0) return make_operator_law(section, 1);
+  if (const int j = node_index(node, "master", params_.k()); j >= 0)
     return std::make_unique<MmssMasterNodeLaw>(make_mmss_master_law(params_, gains_, j));
   if (node == "slave") return std::make_unique<MmssSlaveNodeLaw>(make_mmss_slave_law(params_, gains_));
   section.fail_here("csc_mmss has no node '" + node + "' (operator1..k, master1..k, slave)");
@@ -400,45 +394,19 @@ std::string CscMmssArchitecture::canonical() const {
 }
 
 const model::JointModel* CscMmssArchitecture::nominal_model(const std::string& node) const {
-  int j = 0;
-  if (is_master(node, "master", params_.k(), &j)) return &params_.masters[static_cast<std::size_t>(j)];
+  if (const int j = node_index(node, "master", params_.k()); j >= 0) return &params_.masters[static_cast<std::size_t>(j)];
   if (node == "slave") return &params_.slave;
   return nullptr;
 }
 
-std::vector<std::string> MmssMasterNodeLaw::record_columns() const {
-  return {"x_m1", "x_m2", "s_m", "s_s_delayed", "F_m", "F_r", "u_m"};
-}
+std::vector<std::string> MmssMasterNodeLaw::record_columns() const { return composite_master_columns(); }
 
-void MmssMasterNodeLaw::step(LawStep& io) noexcept {
-  const double x1 = io.device->position[0], x2 = io.device->velocity[0];
-  const double F_m = io.in[0].value(0);
-  const double s_s_d = io.in[1].value(0);
-  const double s_m = law_.composite(x1, x2);
-  const double u = law_.input(x1, x2, s_s_d, F_m);  // Eq (10.3)
-  const double F_r = law_.reflected_force(s_s_d);
-  io.command[0] = u;
-  for (std::size_t o = 0; o < 3; ++o) {
-    io.out[o].n = 1;
-    io.out[o].n_extra = 0;
-  }
-  io.out[0].v[0] = s_m;
-  io.out[1].v[0] = F_m;
-  io.out[2].v[0] = F_r;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = s_m;
-  r[3] = s_s_d;
-  r[4] = F_m;
-  r[5] = F_r;
-  r[6] = u;
-}
+void MmssMasterNodeLaw::step(LawStep& io) noexcept { composite_master_step(law_, io); }  // Eq (10.3)
 
 std::vector<std::string> MmssSlaveNodeLaw::record_columns() const {
   std::vector<std::string> c{"x_s1", "x_s2", "s_s"};
-  for (int j = 0; j < law_.k; ++j) c.push_back("s_m" + J(j) + "_delayed");
-  for (int j = 0; j < law_.k; ++j) c.push_back("F_m" + J(j) + "_delayed");
+  for (int j = 0; j < law_.k; ++j) c.push_back("s_m" + one_based(j) + "_delayed");
+  for (int j = 0; j < law_.k; ++j) c.push_back("F_m" + one_based(j) + "_delayed");
   c.insert(c.end(), {"F_e", "e_s", "u_s"});
   return c;
 }
@@ -454,9 +422,7 @@ void MmssSlaveNodeLaw::step(LawStep& io) noexcept {
   const double s_s = law_.composite(x1, x2);
   const double u = law_.input(x1, x2, sm.data(), F.data());  // Eq (10.3) with (6.26)
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = s_s;
+  put_output(io, 0, {s_s});
   double* r = io.record.data();
   r[0] = x1;
   r[1] = x2;

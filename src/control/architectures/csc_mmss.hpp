@@ -36,6 +36,7 @@
 #include <type_traits>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "design/csc_mmss.hpp"
 #include "design/delay_system.hpp"
 
@@ -111,15 +112,7 @@ MmssLoop build_mmss_loop(const std::vector<MmssMasterLaw>& masters, const MmssSl
 
 class CscMmssArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "csc_mmss"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& node, const config::Section& section) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& node) const override;
+  CSC_ARCHITECTURE_INTERFACE("csc_mmss");
 
   const design::CscMmssParams& params() const noexcept { return params_; }
   const design::CscMmssGains& gains() const noexcept { return gains_; }
@@ -127,34 +120,17 @@ class CscMmssArchitecture final : public Architecture {
 
  private:
   design::CscMmssParams params_;
-  bool gains_given_ = false;
-  design::CscMmssGains given_;
+  GivenGains<design::CscMmssGains> given_;  ///< design.gains: used as they are, conditions not solved
   design::CscMmssDesign design_;
   design::CscMmssGains gains_;
 };
 
 /// Master node. Ports: in[0] operator force, in[1] slave composite; out[0] master composite,
 /// out[1] operator force forwarded, out[2] reflected force.
-class MmssMasterNodeLaw final : public NodeLaw {
- public:
-  explicit MmssMasterNodeLaw(const MmssMasterLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  MmssMasterLaw law_;
-};
+CSC_NODE_LAW(MmssMasterNodeLaw, MmssMasterLaw);
 
 /// Slave node. Ports: in[2j] master j's composite, in[2j+1] master j's force (delayed);
 /// out[0] slave composite.
-class MmssSlaveNodeLaw final : public NodeLaw {
- public:
-  explicit MmssSlaveNodeLaw(const MmssSlaveLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  MmssSlaveLaw law_;
-};
+CSC_NODE_LAW(MmssSlaveNodeLaw, MmssSlaveLaw);
 
 }  // namespace csc::control

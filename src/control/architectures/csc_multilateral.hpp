@@ -37,6 +37,7 @@
 #include <string>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "design/csc_multilateral.hpp"
 
 namespace csc::control {
@@ -98,15 +99,7 @@ struct CscMlSlaveLaw {
 
 /// Ports: in[0] operator force, in[1 + i] composite of slave i + 1; out[0] composite,
 /// out[1] operator force forwarded to the slaves, out[2] reflected force to the operator.
-class CscMlMasterNodeLaw final : public NodeLaw {
- public:
-  explicit CscMlMasterNodeLaw(const CscMlMasterLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  CscMlMasterLaw law_;
-};
+CSC_NODE_LAW(CscMlMasterNodeLaw, CscMlMasterLaw);
 
 /// Ports: in[2i] composite of master i + 1, in[2i + 1] its operator force (both delayed);
 /// out[0] composite. Records the composite reference Σ α s_m and the position reference
@@ -124,17 +117,41 @@ class CscMlSlaveNodeLaw final : public NodeLaw {
   bool started_ = false;
 };
 
+/// The fields the master laws of Ch 11 (Eq 11.4) and Ch 12 (Eq 12.3) share, for master j
+/// (0-based): its nominal model, λ_m, k_m, 1/b and r_m^j of every slave.
+template <class Law>
+Law ml_master_law(const design::CscMultilateralParams& P, const design::CscMultilateralGains& g, int j) {
+  Law m;
+  m.nominal = P.masters[static_cast<std::size_t>(j)];
+  m.lambda = P.lambda_m(j);
+  m.k_m = g.k_m(j);
+  m.inv_b = 1.0 / m.nominal.b;
+  m.l = P.l();
+  for (int i = 0; i < P.l(); ++i) m.r_m[static_cast<std::size_t>(i)] = g.r_m(j, i);
+  return m;
+}
+
+/// The fields the slave laws of Ch 11 (Eq 11.5) and Ch 12 (Eq 12.4) share, for slave j:
+/// its nominal model, λ_s, k_s, 1/b and r_s^j, G_s^j, α_j of every master.
+template <class Law>
+Law ml_slave_law(const design::CscMultilateralParams& P, const design::CscMultilateralGains& g, int j) {
+  Law s;
+  s.nominal = P.slaves[static_cast<std::size_t>(j)];
+  s.lambda = P.lambda_s(j);
+  s.k_s = g.k_s(j);
+  s.inv_b = 1.0 / s.nominal.b;
+  s.k = P.k();
+  for (int i = 0; i < P.k(); ++i) {
+    s.r_s[static_cast<std::size_t>(i)] = g.r_s(j, i);
+    s.G_s[static_cast<std::size_t>(i)] = g.G_s(j, i);
+    s.alpha[static_cast<std::size_t>(i)] = P.alpha(j, i);
+  }
+  return s;
+}
+
 class CscMultilateralArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "csc_multilateral"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("csc_multilateral");
 
   const design::CscMultilateralParams& params() const noexcept { return params_; }
   const design::CscMultilateralDesign& design() const noexcept { return design_; }
@@ -147,9 +164,8 @@ class CscMultilateralArchitecture final : public Architecture {
   design::CscMultilateralParams params_;
   design::CscMultilateralOptions options_;
   Eigen::VectorXd b_e_;  ///< nominal environment damping per slave (compensated)
-  bool gains_given_ = false;
+  GivenGains<design::CscMultilateralGains> given_;  ///< design.gains: used as they are, conditions not solved
   bool solution_ignored_ = false;  ///< design.solution present but design.gains win
-  design::CscMultilateralGains given_;
   design::CscMultilateralDesign design_;
 };
 

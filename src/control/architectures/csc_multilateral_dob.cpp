@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <optional>
 
 #include "config/number_text.hpp"
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 
 namespace csc::control {
@@ -16,24 +16,6 @@ namespace {
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using config::g17;
-
-std::string I(int i) { return std::to_string(i + 1); }
-
-std::string g6(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
-}
-
-int node_index(const std::string& name, const std::string& prefix, int count) {
-  if (name.rfind(prefix, 0) != 0) return -1;
-  const std::string rest = name.substr(prefix.size());
-  if (rest.empty() || rest.size() > 2 || rest[0] == '0') return -1;
-  for (char c : rest)
-    if (c < '0' || c > '9') return -1;
-  const int i = std::stoi(rest) - 1;
-  return i >= 0 && i < count ? i : -1;
-}
 
 std::optional<design::ObserverPoly> read_poly(const config::Section& s, bool required) {
   const char* key = "observer_poly";
@@ -121,14 +103,14 @@ void CscMultilateralDobArchitecture::read(const config::Section& d) {
   };
   for (int j = 0; j < k; ++j) {
     const auto& s = ms[static_cast<std::size_t>(j)];
-    poly_m_.push_back(node_poly(s, "master" + I(j)));
+    poly_m_.push_back(node_poly(s, "master" + one_based(j)));
     const auto a = read_analysis_plant(s);
     analysis_given_m_.push_back(a.has_value());
     analysis_m_.push_back(a ? *a : P.masters[static_cast<std::size_t>(j)]);
   }
   for (int j = 0; j < l; ++j) {
     const auto& s = ss[static_cast<std::size_t>(j)];
-    poly_s_.push_back(node_poly(s, "slave" + I(j)));
+    poly_s_.push_back(node_poly(s, "slave" + one_based(j)));
     const auto a = read_analysis_plant(s);
     analysis_given_s_.push_back(a.has_value());
     analysis_s_.push_back(a ? *a : P.slaves[static_cast<std::size_t>(j)]);
@@ -140,7 +122,7 @@ void CscMultilateralDobArchitecture::read(const config::Section& d) {
     auto take = [&](std::vector<std::array<std::optional<double>, 3>>& dst, const std::string& base, int n) {
       for (int j = 0; j < n; ++j)
         for (int i = 0; i < 3; ++i) {
-          const std::string key = base + I(j) + "_" + I(i);
+          const std::string key = base + one_based(j) + "_" + one_based(i);
           if (g->has(key))
             dst[static_cast<std::size_t>(j)][static_cast<std::size_t>(i)] =
                 g->number(key, {"1/s^i", -1e12, 1e12, false, "observer gain l_i of this node (Eq 12.3/12.4)"});
@@ -184,33 +166,11 @@ std::vector<RoleTemplate> CscMultilateralDobArchitecture::roles() const {
 LinkDelays CscMultilateralDobArchitecture::default_links() const { return control_.default_links(); }
 
 CscMlDobMasterLaw CscMultilateralDobArchitecture::master_law(int j) const {
-  const auto& P = control_.params();
-  const auto& g = gains();
-  CscMlDobMasterLaw m;
-  m.nominal = P.masters[static_cast<std::size_t>(j)];
-  m.lambda = P.lambda_m(j);
-  m.k_m = g.k_m(j);
-  m.inv_b = 1.0 / m.nominal.b;
-  m.l = P.l();
-  for (int i = 0; i < P.l(); ++i) m.r_m[static_cast<std::size_t>(i)] = g.r_m(j, i);
-  return m;
+  return ml_master_law<CscMlDobMasterLaw>(control_.params(), gains(), j);
 }
 
 CscMlDobSlaveLaw CscMultilateralDobArchitecture::slave_law(int j) const {
-  const auto& P = control_.params();
-  const auto& g = gains();
-  CscMlDobSlaveLaw s;
-  s.nominal = P.slaves[static_cast<std::size_t>(j)];
-  s.lambda = P.lambda_s(j);
-  s.k_s = g.k_s(j);
-  s.inv_b = 1.0 / s.nominal.b;
-  s.k = P.k();
-  for (int i = 0; i < P.k(); ++i) {
-    s.r_s[static_cast<std::size_t>(i)] = g.r_s(j, i);
-    s.G_s[static_cast<std::size_t>(i)] = g.G_s(j, i);
-    s.alpha[static_cast<std::size_t>(i)] = P.alpha(j, i);
-  }
-  return s;
+  return ml_slave_law<CscMlDobSlaveLaw>(control_.params(), gains(), j);
 }
 
 namespace {
@@ -232,15 +192,12 @@ ExtendedStateObserver CscMultilateralDobArchitecture::slave_observer(int j) cons
 // ---------------------------------------------------------------------------------------
 // Report
 
-DesignReport CscMultilateralDobArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
-  const auto& P = control_.params();
-  const int k = P.k(), l = P.l();
-  // Parameters, gains, every solution, the choice rule, the LMI certificate and the design
-  // warnings of the control part come from the Ch 11 report; its loop (Ch 11 laws) is
-  // replaced below by the loop of THESE laws and observers.
-  // (Its loop is analysed without delays, which is cheap; the delayed analysis is ours.)
-  DesignReport r = control_.analyse(LinkDelays{}, false);
-  r.architecture = name();
+namespace {
+
+// The Ch 11 report without what its loop (of the Ch 11 laws) gave: verdicts, roots, steady
+// state, margins and the warnings about them. Parameters, gains, every solution, the choice
+// rule, the LMI certificate and the design warnings stay.
+void drop_control_loop(DesignReport& r) {
   r.taylor_poles.clear();
   r.delayed_roots.clear();
   r.taylor_verdict.clear();
@@ -256,24 +213,167 @@ DesignReport CscMultilateralDobArchitecture::analyse(const LinkDelays& delays, b
         w.rfind("Taylor model stable, true delayed loop", 0) != 0 && w.rfind("the injected link delays differ", 0) != 0)
       kept.push_back(w);
   r.warnings = kept;
+}
+
+constexpr int kPer = 5;  ///< states per node: x1, x2, x̂1, x̂2, f̂
+
+/// The loop of the RUNTIME law and observer objects: z = (x1, x2, x̂1, x̂2, f̂) per node
+/// (masters then slaves), plants analysis_plant with x2' = a1 x1 + a2 x2 + b (u − F_e),
+/// F_e = k_e x1 + b_e x2 on the slaves; every composite a receiver uses is the sender's ŝ at
+/// t − τ of the link. Probed (probe_affine) over v = [z, z(t − τ_1), …, F_m].
+struct MlDobLoop {
+  const design::CscMultilateralParams& P;
+  const std::vector<model::JointModel>& plant_m;
+  const std::vector<model::JointModel>& plant_s;
+  const VectorXd& b_e;
+  const LinkDelays& delays;
+  std::vector<CscMlDobMasterLaw> ml;
+  std::vector<CscMlDobSlaveLaw> sl;
+  std::vector<ExtendedStateObserver> om, os;
+  std::vector<double> taus;  ///< distinct positive link delays, ascending
+  int k = 0, l = 0, n = 0, m = 0;
+
+  void init() {
+    k = P.k();
+    l = P.l();
+    for (int j = 0; j < l; ++j)
+      for (int i = 0; i < k; ++i)
+        for (double t : {link_delay(delays, "master" + one_based(i) + "_to_slave" + one_based(j)),
+                         link_delay(delays, "slave" + one_based(j) + "_to_master" + one_based(i))})
+          if (t > 0.0 && std::find(taus.begin(), taus.end(), t) == taus.end()) taus.push_back(t);
+    std::sort(taus.begin(), taus.end());
+    n = kPer * (k + l);
+    m = static_cast<int>(taus.size());
+  }
+  int width() const { return n * (1 + m) + k; }
+  // block of z(t − τ) in the probe vector
+  const double* at(const VectorXd& v, double tau) const {
+    if (tau <= 0.0) return v.data();
+    const auto idx = std::find(taus.begin(), taus.end(), tau) - taus.begin();
+    return v.data() + n * (1 + idx);
+  }
+  double master_u(const VectorXd& v, int j, const double* z) const {
+    double sd[kMlMaxSlaves] = {};
+    for (int i = 0; i < l; ++i) {
+      const double* zd = at(v, link_delay(delays, "slave" + one_based(i) + "_to_master" + one_based(j)));
+      sd[i] = sl[i].composite(zd + kPer * (k + i) + 2);
+    }
+    return ml[j].input(z + 2, sd, v(n * (1 + m) + j));  // Eq (12.3)
+  }
+  double slave_u(const VectorXd& v, int j, const double* z) const {
+    double sd[kMlMaxMasters] = {}, fd[kMlMaxMasters] = {};
+    for (int i = 0; i < k; ++i) {
+      const double* zd = at(v, link_delay(delays, "master" + one_based(i) + "_to_slave" + one_based(j)));
+      sd[i] = ml[i].composite(zd + kPer * i + 2);
+      fd[i] = v(n * (1 + m) + i);  // constant F_m^i(t − T): its delay does not matter at rest
+    }
+    return sl[j].input(z + 2, sd, fd);  // Eq (12.4)
+  }
+  static void node_rhs(const double* z, double u, double F_e, const model::JointModel& plant,
+                       const ExtendedStateObserver& obs, double* dz) {
+    dz[0] = z[1];
+    dz[1] = plant.a1 * z[0] + plant.a2 * z[1] + plant.b * (u - F_e);
+    obs.derivative(z + 2, u, z[0], dz + 2);
+  }
+  VectorXd rhs(const VectorXd& v) const {
+    VectorXd dz = VectorXd::Zero(n);
+    for (int j = 0; j < k; ++j) {
+      const double* z = v.data() + kPer * j;
+      node_rhs(z, master_u(v, j, z), 0.0, plant_m[j], om[j], dz.data() + kPer * j);
+    }
+    for (int j = 0; j < l; ++j) {
+      const double* z = v.data() + kPer * (k + j);
+      node_rhs(z, slave_u(v, j, z), P.k_e(j) * z[0] + b_e(j) * z[1], plant_s[j], os[j], dz.data() + kPer * (k + j));
+    }
+    return dz;
+  }
+};
+
+// Steady state for F_m^j = 1 at every master, with the invariants of Sec 12.1 and the
+// lumped uncertainty f = x2' − (a1 x1 + a2 x2 + b u) of the nominal model beside f̂.
+void report_steady_state(const MlDobLoop& L, const VectorXd& x, DesignReport& r) {
+  const auto& P = L.P;
+  const int k = L.k, l = L.l;
+  VectorXd probe = VectorXd::Zero(L.width());
+  for (int i = 0; i <= L.m; ++i) probe.segment(L.n * i, L.n) = x;
+  probe.tail(k).setOnes();
+  const VectorXd dx = L.rhs(probe);
+  VectorXd s_m(k), x_m(k);
+  double worst_f = 0.0;
   for (int j = 0; j < k; ++j) {
-    for (int i = 0; i < 3; ++i) r.parameters.push_back({"w_m" + I(j) + "_" + std::to_string(2 - i), poly_m_[j](i), ""});
+    const double* z = x.data() + kPer * j;
+    s_m(j) = L.ml[j].composite(z + 2);
+    x_m(j) = z[0];
+    const auto& nm = P.masters[static_cast<std::size_t>(j)];
+    const double u = L.master_u(probe, j, probe.data() + kPer * j);
+    const double f = dx(kPer * j + 1) - (nm.a1 * z[0] + nm.a2 * z[1] + nm.b * u);
+    worst_f = std::max(worst_f, std::abs(f - z[4]));
+    double sd[kMlMaxSlaves] = {};
+    for (int i = 0; i < l; ++i) sd[i] = L.sl[i].composite(x.data() + kPer * (k + i) + 2);
+    r.steady_state.push_back({"x_m1_master" + one_based(j), z[0], "rad/N"});
+    r.steady_state.push_back({"s_m_master" + one_based(j), s_m(j), "rad/s/N"});
+    r.steady_state.push_back({"F_r_master" + one_based(j), L.ml[j].reflected_force(sd), ""});
+    r.steady_state.push_back({"d_m_hat_master" + one_based(j), z[4], "rad/s²/N"});
+    r.steady_state.push_back({"d_m_lumped_master" + one_based(j), f, "rad/s²/N"});
+  }
+  const VectorXd s_ref = P.alpha * s_m;
+  const VectorXd x_ref = P.lambda_s.cwiseInverse().asDiagonal() * P.alpha * P.lambda_m.asDiagonal() * x_m;
+  double sum_Fe = 0.0;
+  for (int j = 0; j < l; ++j) {
+    const double* z = x.data() + kPer * (k + j);
+    const auto& ns = P.slaves[static_cast<std::size_t>(j)];
+    const double u = L.slave_u(probe, j, probe.data() + kPer * (k + j));
+    const double f = dx(kPer * (k + j) + 1) - (ns.a1 * z[0] + ns.a2 * z[1] + ns.b * u);
+    worst_f = std::max(worst_f, std::abs(f - z[4]));
+    const double Fe = P.k_e(j) * z[0] + L.b_e(j) * z[1];
+    sum_Fe += Fe;
+    r.steady_state.push_back({"x_s1_slave" + one_based(j), z[0], "rad/N"});
+    r.steady_state.push_back({"x_ref_slave" + one_based(j), x_ref(j), "rad/N (λ_s⁻¹ A λ_m x_m)"});
+    r.steady_state.push_back({"s_s_slave" + one_based(j), L.sl[j].composite(z + 2), "rad/s/N"});
+    r.steady_state.push_back({"alpha_s_m_slave" + one_based(j), s_ref(j), "rad/s/N"});
+    r.steady_state.push_back({"F_e_slave" + one_based(j), Fe, ""});
+    r.steady_state.push_back({"d_s_hat_slave" + one_based(j), z[4], "rad/s²/N"});
+    r.steady_state.push_back({"d_s_lumped_slave" + one_based(j), f, "rad/s²/N"});
+  }
+  r.steady_state.push_back({"sum_F_e", sum_Fe, ""});
+  r.steady_state.push_back({"max_abs_d_hat_minus_lumped", worst_f, "rad/s²/N"});
+  if (worst_f > 1e-8 * std::max(1.0, x.cwiseAbs().maxCoeff()))
+    r.warnings.push_back("at rest the disturbance estimates differ from the lumped uncertainty by " + g6(worst_f));
+}
+
+}  // namespace
+
+void CscMultilateralDobArchitecture::report_observers(DesignReport& r) const {
+  const int k = params().k(), l = params().l();
+  for (int j = 0; j < k; ++j) {
+    for (int i = 0; i < 3; ++i) r.parameters.push_back({"w_m" + one_based(j) + "_" + std::to_string(2 - i), poly_m_[j](i), ""});
     if (analysis_given_m_[j]) {
-      r.parameters.push_back({"actual_a_m2_" + I(j), analysis_m_[j].a2, "1/s"});
-      r.parameters.push_back({"actual_b_m_" + I(j), analysis_m_[j].b, ""});
+      r.parameters.push_back({"actual_a_m2_" + one_based(j), analysis_m_[j].a2, "1/s"});
+      r.parameters.push_back({"actual_b_m_" + one_based(j), analysis_m_[j].b, ""});
     }
   }
   for (int j = 0; j < l; ++j) {
-    for (int i = 0; i < 3; ++i) r.parameters.push_back({"w_s" + I(j) + "_" + std::to_string(2 - i), poly_s_[j](i), ""});
+    for (int i = 0; i < 3; ++i) r.parameters.push_back({"w_s" + one_based(j) + "_" + std::to_string(2 - i), poly_s_[j](i), ""});
     if (analysis_given_s_[j]) {
-      r.parameters.push_back({"actual_a_s2_" + I(j), analysis_s_[j].a2, "1/s"});
-      r.parameters.push_back({"actual_b_s_" + I(j), analysis_s_[j].b, ""});
+      r.parameters.push_back({"actual_a_s2_" + one_based(j), analysis_s_[j].a2, "1/s"});
+      r.parameters.push_back({"actual_b_s_" + one_based(j), analysis_s_[j].b, ""});
     }
   }
   for (int j = 0; j < k; ++j)
-    for (int i = 0; i < 3; ++i) r.gains.push_back({"L_m" + I(j) + "_" + I(i), L_m_[j](i), "1/s^" + I(i)});
+    for (int i = 0; i < 3; ++i) r.gains.push_back({"L_m" + one_based(j) + "_" + one_based(i), L_m_[j](i), "1/s^" + one_based(i)});
   for (int j = 0; j < l; ++j)
-    for (int i = 0; i < 3; ++i) r.gains.push_back({"L_s" + I(j) + "_" + I(i), L_s_[j](i), "1/s^" + I(i)});
+    for (int i = 0; i < 3; ++i) r.gains.push_back({"L_s" + one_based(j) + "_" + one_based(i), L_s_[j](i), "1/s^" + one_based(i)});
+}
+
+DesignReport CscMultilateralDobArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
+  const auto& P = control_.params();
+  const int k = P.k(), l = P.l();
+  // The Ch 11 report (its loop analysed without delays, which is cheap), its loop replaced
+  // below by the loop of THESE laws and observers.
+  DesignReport r = control_.analyse(LinkDelays{}, false);
+  r.architecture = name();
+  drop_control_loop(r);
+  report_observers(r);
   r.theorem = "Ch 12: laws Eq (12.3)/(12.4) with extended state observers on the nominal models (error polynomial "
               "Eq 12.11/12.18); with the observer errors at zero the composite loop is Eq (11.6)/(11.7), so the "
               "control conditions Eq (12.23)/(12.24)/(12.26)/(12.27) (read as characteristic-polynomial conditions) "
@@ -287,135 +387,32 @@ DesignReport CscMultilateralDobArchitecture::analyse(const LinkDelays& delays, b
                                   : "the stability report analyses the loop on the nominal models (no model "
                                     "mismatch); give masters/slaves[j].analysis_plant to analyse the actual plants");
 
-  // The loop of the RUNTIME law and observer objects: z = (x1, x2, x̂1, x̂2, f̂) per node
-  // (masters then slaves), plants analysis_plant with x2' = a1 x1 + a2 x2 + b (u − F_e),
-  // F_e = k_e x1 + b_e x2 on the slaves; every composite a receiver uses is the sender's
-  // ŝ at t − τ of the link. Probed (probe_affine) over [z, z(t − τ_1), …, F_m].
-  auto delay_of = [&](const std::string& link) {
-    auto it = delays.find(link);
-    return it == delays.end() ? 0.0 : it->second;
-  };
-  std::vector<double> taus;
-  for (int j = 0; j < l; ++j)
-    for (int i = 0; i < k; ++i)
-      for (double t : {delay_of("master" + I(i) + "_to_slave" + I(j)), delay_of("slave" + I(j) + "_to_master" + I(i))})
-        if (t > 0.0 && std::find(taus.begin(), taus.end(), t) == taus.end()) taus.push_back(t);
-  std::sort(taus.begin(), taus.end());
-  const int n = 5 * (k + l), m = static_cast<int>(taus.size());
-  std::vector<CscMlDobMasterLaw> ml;
-  std::vector<CscMlDobSlaveLaw> sl;
-  std::vector<ExtendedStateObserver> om, os;
+  MlDobLoop L{P, analysis_m_, analysis_s_, b_e_, delays, {}, {}, {}, {}, {}};
+  L.init();
   for (int j = 0; j < k; ++j) {
-    ml.push_back(master_law(j));
-    om.push_back(master_observer(j));
+    L.ml.push_back(master_law(j));
+    L.om.push_back(master_observer(j));
   }
   for (int j = 0; j < l; ++j) {
-    sl.push_back(slave_law(j));
-    os.push_back(slave_observer(j));
+    L.sl.push_back(slave_law(j));
+    L.os.push_back(slave_observer(j));
   }
-  // block of z(t − τ) in the probe vector
-  auto at = [&](const VectorXd& v, double tau) -> const double* {
-    if (tau <= 0.0) return v.data();
-    const auto idx = std::find(taus.begin(), taus.end(), tau) - taus.begin();
-    return v.data() + n * (1 + idx);
-  };
-  auto master_u = [&](const VectorXd& v, int j, const double* z) {
-    double sd[kMlMaxSlaves] = {};
-    for (int i = 0; i < l; ++i) {
-      const double* zd = at(v, delay_of("slave" + I(i) + "_to_master" + I(j)));
-      sd[i] = sl[i].composite(zd + 5 * (k + i) + 2);
-    }
-    return ml[j].input(z + 2, sd, v(n * (1 + m) + j));
-  };
-  auto slave_u = [&](const VectorXd& v, int j, const double* z) {
-    double sd[kMlMaxMasters] = {}, fd[kMlMaxMasters] = {};
-    for (int i = 0; i < k; ++i) {
-      const double* zd = at(v, delay_of("master" + I(i) + "_to_slave" + I(j)));
-      sd[i] = ml[i].composite(zd + 5 * i + 2);
-      fd[i] = v(n * (1 + m) + i);  // constant F_m^i(t − T): its delay does not matter at rest
-    }
-    return sl[j].input(z + 2, sd, fd);
-  };
-  auto node_rhs = [&](const double* z, double u, double F_e, const model::JointModel& plant,
-                      const ExtendedStateObserver& obs, double* dz) {
-    dz[0] = z[1];
-    dz[1] = plant.a1 * z[0] + plant.a2 * z[1] + plant.b * (u - F_e);
-    obs.derivative(z + 2, u, z[0], dz + 2);
-  };
-  const auto rhs = [&](const VectorXd& v) {
-    VectorXd dz = VectorXd::Zero(n);
-    for (int j = 0; j < k; ++j) {
-      const double* z = v.data() + 5 * j;
-      node_rhs(z, master_u(v, j, z), 0.0, analysis_m_[j], om[j], dz.data() + 5 * j);
-    }
-    for (int j = 0; j < l; ++j) {
-      const double* z = v.data() + 5 * (k + j);
-      node_rhs(z, slave_u(v, j, z), P.k_e(j) * z[0] + b_e_(j) * z[1], analysis_s_[j], os[j], dz.data() + 5 * (k + j));
-    }
-    return dz;
-  };
   VectorXd off;
-  const MatrixXd J = probe_affine(rhs, n * (1 + m) + k, &off);
+  const MatrixXd J = probe_affine([&](const VectorXd& v) { return L.rhs(v); }, L.width(), &off);
   design::DelaySystem sys;
-  sys.A0 = J.leftCols(n);
-  for (int i = 0; i < m; ++i) sys.delayed.push_back({taus[static_cast<std::size_t>(i)], J.middleCols(n * (1 + i), n)});
+  sys.A0 = J.leftCols(L.n);
+  for (int i = 0; i < L.m; ++i) sys.delayed.push_back({L.taus[static_cast<std::size_t>(i)], J.middleCols(L.n * (1 + i), L.n)});
   const MatrixXd B = J.rightCols(k);
-  for (const auto& [link, T] : delays) r.analysed_delays.push_back({"T_" + link, T, "s"});
+  record_analysed_delays(delays, r);
   analyse_loop(balanced(sys), with_delay_margin, r);  // same spectrum, smaller norms
 
-  // Steady state for F_m^j = 1 at every master, with the invariants of Sec 12.1 and the
-  // lumped uncertainty f = x2' − (a1 x1 + a2 x2 + b u) of the nominal model beside f̂.
   const VectorXd x = loop_steady_state(sys, B * VectorXd::Ones(k) + off);
-  VectorXd probe = VectorXd::Zero(n * (1 + m) + k);
-  for (int i = 0; i <= m; ++i) probe.segment(n * i, n) = x;
-  probe.tail(k).setOnes();
-  const VectorXd dx = rhs(probe);
-  VectorXd s_m(k), x_m(k);
-  double worst_f = 0.0;
-  for (int j = 0; j < k; ++j) {
-    const double* z = x.data() + 5 * j;
-    s_m(j) = ml[j].composite(z + 2);
-    x_m(j) = z[0];
-    const auto& nm = P.masters[static_cast<std::size_t>(j)];
-    const double u = master_u(probe, j, probe.data() + 5 * j);
-    const double f = dx(5 * j + 1) - (nm.a1 * z[0] + nm.a2 * z[1] + nm.b * u);
-    worst_f = std::max(worst_f, std::abs(f - z[4]));
-    double sd[kMlMaxSlaves] = {};
-    for (int i = 0; i < l; ++i) sd[i] = sl[i].composite(x.data() + 5 * (k + i) + 2);
-    r.steady_state.push_back({"x_m1_master" + I(j), z[0], "rad/N"});
-    r.steady_state.push_back({"s_m_master" + I(j), s_m(j), "rad/s/N"});
-    r.steady_state.push_back({"F_r_master" + I(j), ml[j].reflected_force(sd), ""});
-    r.steady_state.push_back({"d_m_hat_master" + I(j), z[4], "rad/s²/N"});
-    r.steady_state.push_back({"d_m_lumped_master" + I(j), f, "rad/s²/N"});
-  }
-  const VectorXd s_ref = P.alpha * s_m;
-  const VectorXd x_ref = P.lambda_s.cwiseInverse().asDiagonal() * P.alpha * P.lambda_m.asDiagonal() * x_m;
-  double sum_Fe = 0.0;
-  for (int j = 0; j < l; ++j) {
-    const double* z = x.data() + 5 * (k + j);
-    const auto& ns = P.slaves[static_cast<std::size_t>(j)];
-    const double u = slave_u(probe, j, probe.data() + 5 * (k + j));
-    const double f = dx(5 * (k + j) + 1) - (ns.a1 * z[0] + ns.a2 * z[1] + ns.b * u);
-    worst_f = std::max(worst_f, std::abs(f - z[4]));
-    const double Fe = P.k_e(j) * z[0] + b_e_(j) * z[1];
-    sum_Fe += Fe;
-    r.steady_state.push_back({"x_s1_slave" + I(j), z[0], "rad/N"});
-    r.steady_state.push_back({"x_ref_slave" + I(j), x_ref(j), "rad/N (λ_s⁻¹ A λ_m x_m)"});
-    r.steady_state.push_back({"s_s_slave" + I(j), sl[j].composite(z + 2), "rad/s/N"});
-    r.steady_state.push_back({"alpha_s_m_slave" + I(j), s_ref(j), "rad/s/N"});
-    r.steady_state.push_back({"F_e_slave" + I(j), Fe, ""});
-    r.steady_state.push_back({"d_s_hat_slave" + I(j), z[4], "rad/s²/N"});
-    r.steady_state.push_back({"d_s_lumped_slave" + I(j), f, "rad/s²/N"});
-  }
-  r.steady_state.push_back({"sum_F_e", sum_Fe, ""});
   double worst_T = 0.0;
-  for (const auto& [link, T] : default_links()) worst_T = std::max(worst_T, std::abs(delay_of(link) - T));
+  for (const auto& [link, T] : default_links()) worst_T = std::max(worst_T, std::abs(link_delay(delays, link) - T));
   if (worst_T > 1e-12)
     r.warnings.push_back("the injected link delays differ from the design delays (T_from_*) by up to " + g6(worst_T) +
                          " s; the LMI certificate is for the design delays, the delayed-loop verdict for the injected ones");
-  r.steady_state.push_back({"max_abs_d_hat_minus_lumped", worst_f, "rad/s²/N"});
-  if (worst_f > 1e-8 * std::max(1.0, x.cwiseAbs().maxCoeff()))
-    r.warnings.push_back("at rest the disturbance estimates differ from the lumped uncertainty by " + g6(worst_f));
+  report_steady_state(L, x, r);
   return r;
 }
 
@@ -426,8 +423,7 @@ std::unique_ptr<NodeLaw> CscMultilateralDobArchitecture::make_law(const std::str
     return std::make_unique<CscMlDobMasterNodeLaw>(master_law(j), master_observer(j));
   if (const int j = node_index(role, "slave", l); j >= 0)
     return std::make_unique<CscMlDobSlaveNodeLaw>(slave_law(j), slave_observer(j));
-  node.fail_here("csc_multilateral_dob has no node '" + role + "' (nodes: operator1.." + I(k - 1) + ", master1.." +
-                 I(k - 1) + ", slave1.." + I(l - 1) + ")");
+  fail_unknown_node(node, "csc_multilateral_dob", role, k, l);
 }
 
 std::string CscMultilateralDobArchitecture::canonical() const {
@@ -449,21 +445,14 @@ const model::JointModel* CscMultilateralDobArchitecture::nominal_model(const std
 
 std::vector<std::string> CscMlDobMasterNodeLaw::record_columns() const {
   std::vector<std::string> c = {"x_m1", "x_m2", "x_m1_hat", "x_m2_hat", "d_m_hat", "s_m"};
-  for (int i = 0; i < law_.l; ++i) c.push_back("s_s" + I(i) + "_delayed");
+  for (int i = 0; i < law_.l; ++i) c.push_back("s_s" + one_based(i) + "_delayed");
   for (const char* n : {"F_m", "F_r", "u_m"}) c.emplace_back(n);
   return c;
 }
 
 void CscMlDobMasterNodeLaw::step(LawStep& io) noexcept {
   const double y = io.device->position[0];
-  if (!started_) {
-    obs_.reset();
-    const double x0[3] = {y, 0.0, 0.0};
-    obs_.reset(x0);
-    started_ = true;
-  } else {
-    obs_.advance(u_prev_, y_prev_, io.t_s - t_prev_);  // ZOH of last period's input and output
-  }
+  update_observer(io.t_s, y);
   const double xh[3] = {obs_.estimate(0), obs_.estimate(1), obs_.estimate(2)};
   const double F_m = io.in[0].value(0);
   double s_s_d[kMlMaxSlaves] = {};
@@ -471,17 +460,11 @@ void CscMlDobMasterNodeLaw::step(LawStep& io) noexcept {
   const double s_m = law_.composite(xh);
   const double u = law_.input(xh, s_s_d, F_m);  // Eq (12.3)
   const double F_r = law_.reflected_force(s_s_d);
-  u_prev_ = u;
-  y_prev_ = y;
-  t_prev_ = io.t_s;
+  hold(io.t_s, u, y);
   io.command[0] = u;
-  for (std::size_t o = 0; o < 3; ++o) {
-    io.out[o].n = 1;
-    io.out[o].n_extra = 0;
-  }
-  io.out[0].v[0] = s_m;
-  io.out[1].v[0] = F_m;
-  io.out[2].v[0] = F_r;
+  put_output(io, 0, {s_m});
+  put_output(io, 1, {F_m});
+  put_output(io, 2, {F_r});
   double* r = io.record.data();
   int c = 0;
   r[c++] = y;
@@ -499,8 +482,8 @@ void CscMlDobMasterNodeLaw::step(LawStep& io) noexcept {
 std::vector<std::string> CscMlDobSlaveNodeLaw::record_columns() const {
   std::vector<std::string> c = {"x_s1", "x_s2", "x_s1_hat", "x_s2_hat", "d_s_hat", "s_s", "s_s_ref", "x_s1_ref", "e_s", "e_x_s1"};
   for (int i = 0; i < law_.k; ++i) {
-    c.push_back("s_m" + I(i) + "_delayed");
-    c.push_back("F_m" + I(i) + "_delayed");
+    c.push_back("s_m" + one_based(i) + "_delayed");
+    c.push_back("F_m" + one_based(i) + "_delayed");
   }
   c.emplace_back("F_e");
   c.emplace_back("u_s");
@@ -537,9 +520,7 @@ void CscMlDobSlaveNodeLaw::step(LawStep& io) noexcept {
   y_prev_ = y;
   t_prev_ = io.t_s;
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = s_s;
+  put_output(io, 0, {s_s});
   double* r = io.record.data();
   int c = 0;
   r[c++] = y;

@@ -91,17 +91,10 @@ struct CscMlDobSlaveLaw {
 /// Observer per period (as sc_eso): at t_k the estimates are advanced over [t_{k−1}, t_k] with
 /// u_{k−1} and y_{k−1} held (zero-order hold), then u_k is computed from them; the first period
 /// starts from x̂ = (y_0, 0, 0).
-class CscMlDobMasterNodeLaw final : public NodeLaw {
+class CscMlDobMasterNodeLaw final : public ObservedLawNode<CscMlDobMasterLaw> {
  public:
-  CscMlDobMasterNodeLaw(const CscMlDobMasterLaw& law, const ExtendedStateObserver& obs) : law_(law), obs_(obs) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  CscMlDobMasterLaw law_;
-  ExtendedStateObserver obs_;
-  double u_prev_ = 0.0, y_prev_ = 0.0, t_prev_ = 0.0;
-  bool started_ = false;
+  using ObservedLawNode::ObservedLawNode;
+  CSC_NODE_LAW_INTERFACE;
 };
 
 class CscMlDobSlaveNodeLaw final : public NodeLaw {
@@ -120,15 +113,7 @@ class CscMlDobSlaveNodeLaw final : public NodeLaw {
 
 class CscMultilateralDobArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "csc_multilateral_dob"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("csc_multilateral_dob");
 
   const design::CscMultilateralParams& params() const noexcept { return control_.params(); }
   const design::CscMultilateralDesign& design() const noexcept { return control_.design(); }
@@ -142,6 +127,9 @@ class CscMultilateralDobArchitecture final : public Architecture {
   ExtendedStateObserver slave_observer(int j) const;
 
  private:
+  /// The observers' polynomials, analysis plants and gains, into the report.
+  void report_observers(DesignReport& r) const;
+
   CscMultilateralArchitecture control_;  ///< Ch 11 keys, solver, choice and report parts
   std::vector<design::ObserverPoly> poly_m_, poly_s_;
   std::vector<std::array<std::optional<double>, 3>> given_L_m_, given_L_s_;

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 
@@ -128,40 +129,20 @@ void CscNonlinearArchitecture::read(const config::Section& d) {
   params_.lambda_m = d.number_or("lambda_m", 1.0, {"1/s", 0, 1e4, true, "master composite s_m = ẋ_m + λ_m x_m (Eq 7.12)"});
   params_.lambda_s = d.number_or("lambda_s", 1.0, {"1/s", 0, 1e4, true, "slave composite s_s = ẋ_s + λ_s x_s; x_s = (λ_m/λ_s) x_m at rest"});
   params_.T = d.number("T_s", {"s", 0, 10, false, "design delay (0: Theorem 7.2, > 0: Theorem 7.3 corrected)"});
-  const config::Value* pv = d.raw("p");
-  if (pv && pv->is_scalar() && pv->scalar == "full_reflection") {
-    p_full_reflection_ = true;
-    params_.p = design::csc_nonlinear_full_reflection_pole(params_.k_f * params_.k_e, params_.T);
-    if (!(params_.p > 0)) d.fail("p", "full_reflection gives p = " + g17(params_.p) + " ≤ 0 (k_f k_e must be > 0)");
-  } else {
-    params_.p = d.number("p", {"1/s", 0, 1e5, true, "slave-composite pole s = −p, or 'full_reflection'"});
-  }
+  p_full_reflection_ = read_pole_or_full_reflection(
+      d, "slave-composite pole s = −p, or 'full_reflection'",
+      [&] { return design::csc_nonlinear_full_reflection_pole(params_.k_f * params_.k_e, params_.T); }, params_.p);
   params_.q = d.number("q", {"1/s", 0, 1e5, true, "composite-error pole s = −q"});
   zoh_compensation_ = d.boolean_or(
       "zoh_compensation", true,
       {"sampled-data form of Eq (7.7): J v scaled by a h / (1 - exp(-a h)), a = b/J, and the cancelled terms "
        "predicted into the hold period h, so one held period gives the double integrator's x2 + h v (not in the "
        "thesis; false: Eq 7.7 literally with the sampled state)"});
-  if (auto g = d.optional_section("gains", {"explicit gains (e.g. from a tuner): the conditions are then not solved"})) {
-    gains_given_ = true;
-    const config::NumberSpec any{"", -1e9, 1e9, false, "gain"};
-    given_.G2 = g->number("G2", any);
-    given_.k_m = g->number("k_m", any);
-    given_.k_s = g->number("k_s", any);
-    given_.r_s = g->number("r_s", any);
-    given_.r_m = g->number_or("r_m", params_.k_f * params_.k_e, {"", -1e9, 1e9, false, "default k_f k_e"});
-  }
+  given_.read(d, composite_gains_reader<design::CscNonlinearGains>(params_.k_f * params_.k_e));
 }
 
 void CscNonlinearArchitecture::solve() {
-  if (gains_given_) {
-    design_ = {};
-    design_.gains = given_;
-    design_.regular = {given_};
-    design_.rule = "given in the trial file (design.gains); the design conditions were not solved";
-    return;
-  }
-  design_ = design::design_csc_nonlinear(params_);
+  design_ = given_or_solved<design::CscNonlinearDesign>(given_, [&] { return design::design_csc_nonlinear(params_); });
 }
 
 std::vector<RoleTemplate> CscNonlinearArchitecture::roles() const {
@@ -191,19 +172,11 @@ DesignReport CscNonlinearArchitecture::analyse(const LinkDelays& delays, bool wi
                                  {"r_s", g.r_s, "1/s"}, {"r_m", g.r_m, "1/s"}};
   };
   r.gains = gains_of(design_.gains);
-  for (const auto& g : design_.regular) r.solutions.push_back(gains_of(g));
-  for (const auto& d : design_.discarded) {
-    char b[200];
-    std::snprintf(b, sizeof b, "G2=%.6g k_m=%.6g k_s=%.6g r_s=%.6g: ", d.gains.G2, d.gains.k_m, d.gains.k_s, d.gains.r_s);
-    r.discarded.push_back(b + d.reason);
-  }
+  report_roots(design_, gains_of, [](const auto& g) { return composite_root_label(g.G2, g.k_m, g.k_s, g.r_s); }, r);
   r.choice_rule = design_.rule + (design_.search.empty() ? "" : "; search: " + design_.search);
-  if (gains_given_) {
-    char b[160];
-    std::snprintf(b, sizeof b, "given gains: largest relative residual of the design conditions %.3g",
-                  design::csc_nonlinear_relative_residual(P, design_.gains));
-    r.warnings.push_back(b);
-  }
+  if (given_.given())
+    r.warnings.push_back(given_gains_residual("relative residual of the design conditions",
+                                              design::csc_nonlinear_relative_residual(P, design_.gains)));
   if (p_full_reflection_) r.warnings.push_back("p chosen for full force reflection: p = r_m / (1 + T r_m)");
   r.warnings.push_back(
       "the loop analysed is the one the laws produce on the NOMINAL pendulums they feedback-linearize (exactly "
@@ -218,8 +191,7 @@ DesignReport CscNonlinearArchitecture::analyse(const LinkDelays& delays, bool wi
                   make_csc_nonlinear_slave_law(P, design_.gains, compensation_).zoh(1e-3).kappa);
     r.warnings.push_back(b);
   }
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
   const CscNonlinearMasterLaw m = make_csc_nonlinear_master_law(P, design_.gains);
   const CscNonlinearSlaveLaw s = make_csc_nonlinear_slave_law(P, design_.gains, compensation_);
   const CscNonlinearLoop loop = build_csc_nonlinear_loop(m, s, T_ms, T_sm);
@@ -230,8 +202,7 @@ DesignReport CscNonlinearArchitecture::analyse(const LinkDelays& delays, bool wi
                     {"F_e_per_N", P.k_e * x(2) + P.b_e * x(3), ""},
                     {"F_r_per_N", m.reflected_force(s.composite(x(2), x(3))), ""},
                     {"F_r_over_F_m_closed_form", design::csc_nonlinear_reflected_force_ratio(P), ""}};
-  if (std::abs(T_ms - P.T) > 1e-12 || std::abs(T_sm - P.T) > 1e-12)
-    r.warnings.push_back("the injected delays differ from the design delay T = " + g17(P.T) + " s");
+  warn_off_design_delay({T_ms, T_sm}, P.T, r);
   return r;
 }
 
@@ -258,6 +229,8 @@ std::string CscNonlinearArchitecture::canonical() const {
   return c;
 }
 
+// nullptr: the plants are pendulums (configure pendulum_sim with their parameters); a
+// linear_joint_sim with `plant: nominal` would silently drop gravity.
 const model::JointModel* CscNonlinearArchitecture::nominal_model(const std::string&) const { return nullptr; }
 
 std::vector<std::string> CscNonlinearMasterNodeLaw::record_columns() const {
@@ -275,23 +248,10 @@ void CscNonlinearMasterNodeLaw::step(LawStep& io) noexcept {
   const double u = law_.input(x1, x2, s_s_d, F_m, z);   // Eq (7.7), sampled-data corrected
   const double F_r = law_.reflected_force(s_s_d);
   io.command[0] = u;
-  for (int o = 0; o < 3; ++o) {
-    io.out[static_cast<std::size_t>(o)].n = 1;
-    io.out[static_cast<std::size_t>(o)].n_extra = 0;
-  }
-  io.out[0].v[0] = s_m;
-  io.out[1].v[0] = F_m;
-  io.out[2].v[0] = F_r;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = s_m;
-  r[3] = s_s_d;
-  r[4] = F_m;
-  r[5] = F_r;
-  r[6] = v;
-  r[7] = u;
-  r[8] = z.kappa;
+  put_output(io, 0, {s_m});
+  put_output(io, 1, {F_m});
+  put_output(io, 2, {F_r});
+  put_record(io, {x1, x2, s_m, s_s_d, F_m, F_r, v, u, z.kappa});
 }
 
 std::vector<std::string> CscNonlinearSlaveNodeLaw::record_columns() const {
@@ -309,20 +269,8 @@ void CscNonlinearSlaveNodeLaw::step(LawStep& io) noexcept {
   const ZohCorrection z = zoh_ ? law_.zoh(h) : ZohCorrection{};
   const double u = law_.input(x1, x2, s_m_d, F_m_d, F_e, z);  // Eq (7.7) + F_e (Eq 7.1)
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = s_s;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = s_s;
-  r[3] = s_m_d;
-  r[4] = F_m_d;
-  r[5] = F_e;
-  r[6] = law_.compensated_force(x1 + z.tau * x2, x2, F_e);
-  r[7] = v;
-  r[8] = u;
-  r[9] = z.kappa;
+  put_output(io, 0, {s_s});
+  put_record(io, {x1, x2, s_s, s_m_d, F_m_d, F_e, law_.compensated_force(x1 + z.tau * x2, x2, F_e), v, u, z.kappa});
 }
 
 }  // namespace csc::control

@@ -47,6 +47,7 @@
 #include <Eigen/Dense>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "design/csc_nonlinear.hpp"
 
 namespace csc::control {
@@ -162,17 +163,7 @@ CscNonlinearLoop build_csc_nonlinear_loop(const CscNonlinearMasterLaw& master, c
 
 class CscNonlinearArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "csc_nonlinear"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  /// nullptr: the plants are pendulums (configure pendulum_sim with their parameters); a
-  /// linear_joint_sim with `plant: nominal` would silently drop gravity.
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("csc_nonlinear");
 
   const design::CscNonlinearParams& params() const noexcept { return params_; }
   const design::CscNonlinearDesign& design() const noexcept { return design_; }
@@ -182,9 +173,8 @@ class CscNonlinearArchitecture final : public Architecture {
   design::CscNonlinearParams params_;
   EnvironmentCompensation compensation_ = EnvironmentCompensation::Nominal;
   bool p_full_reflection_ = false;
-  bool gains_given_ = false;
   bool zoh_compensation_ = true;
-  design::CscNonlinearGains given_{};
+  GivenGains<design::CscNonlinearGains> given_;  ///< design.gains: used as they are, conditions not solved
   design::CscNonlinearDesign design_;
 };
 

@@ -4,23 +4,15 @@
 #include "config/number_text.hpp"
 
 #include <cmath>
-#include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 
 namespace csc::control {
 
 namespace {
-
-model::JointModel read_joint(const config::Section& s) {
-  model::JointModel m;
-  m.a1 = s.number_or("a1", 0.0, {"1/s²", -1e6, 1e6, false, "x2' = a1 x1 + a2 x2 + b u (analysis, plant: nominal)"});
-  m.a2 = s.number("a2", {"1/s", -1e6, 1e6, false, "x2' = a1 x1 + a2 x2 + b u (analysis, plant: nominal)"});
-  m.b = s.number("b", {"(rad/s²)/input", 0, 1e6, true, "input gain; J = 1/b by default"});
-  return m;
-}
 
 using config::g17;
 
@@ -91,18 +83,13 @@ EfcLoop build_efc_loop(const EfcLaw& law, const EfcCompensator& Cm, const EfcCom
 }
 
 void EfcArchitecture::read(const config::Section& d) {
-  master_ = read_joint(d.section("master", {"master plant model x2' = a1 x1 + a2 x2 + b u"}));
-  slave_ = read_joint(d.section("slave", {"slave plant model x2' = a1 x1 + a2 x2 + b (u − F_e)"}));
-  const config::Section env = d.section("environment", {"environment F_e = k_e x + b_e ẋ (analysis only)"});
-  k_e_ = env.number("k_e", {"N·m/rad", 0, 1e6, false, "environment stiffness"});
-  b_e_ = env.number_or("b_e", 0.0, {"N·m·s/rad", 0, 1e6, false, "environment damping"});
-  T_ = d.number("T_s", {"s", 0, 10, false, "design delay (default of the master–slave links)"});
+  plants_ = read_analysis_plants(d, "input gain; J = 1/b by default");
   params_.xi_m = d.number("xi_m", {"", 0, 1e3, false, "master damping ratio ξ_m (Eq 6.50)"});
   params_.xi_s = d.number("xi_s", {"", 0, 1e3, false, "slave damping ratio ξ_s (Eq 6.50)"});
   params_.omega_m = d.number("omega_m_rad_s", {"rad/s", 0, 1e5, false, "master natural frequency ω_m (Eq 6.50)"});
   params_.omega_s = d.number("omega_s_rad_s", {"rad/s", 0, 1e5, false, "slave natural frequency ω_s (Eq 6.50)"});
-  params_.J_m = d.number_or("J_m", 1.0 / master_.b, {"input/(rad/s²)", 0, 1e9, true, "master inertia (default 1/b_m)"});
-  params_.J_s = d.number_or("J_s", 1.0 / slave_.b, {"input/(rad/s²)", 0, 1e9, true, "slave inertia (default 1/b_s)"});
+  params_.J_m = d.number_or("J_m", 1.0 / plants_.master.b, {"input/(rad/s²)", 0, 1e9, true, "master inertia (default 1/b_m)"});
+  params_.J_s = d.number_or("J_s", 1.0 / plants_.slave.b, {"input/(rad/s²)", 0, 1e9, true, "slave inertia (default 1/b_s)"});
   params_.C6 = d.number_or("C6", 0.0, {"", -1e6, 1e6, false, "operator-force feedthrough (1 + C6) F_h (Eq 6.49)"});
   params_.C2 = d.number_or("C2", 1.0 + params_.C6, {"", -1e6, 1e6, false, "environment-force feedback (Eq 6.50: 1 + C6)"});
   if (params_.C2 == 0.0) d.fail("C2", "must be non-zero (Eq 6.50: C2 = 1 + C6 ≠ 0)");
@@ -134,25 +121,13 @@ void EfcArchitecture::solve() {
 
 std::vector<RoleTemplate> EfcArchitecture::roles() const {
   using K = seam::StreamKind;
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", 1, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", 1, true},
-        {"slave_velocity", "csc_efc_slave_velocity", K::Composite, "slave", 1, true},
-        {"slave_force", "csc_efc_slave_force", K::Force, "slave", 1, true}},
-       {{"master_velocity", "csc_efc_master_velocity", K::Composite, "", 1, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", 1, true}}},
-      {"slave",
-       {{"master_velocity", "csc_efc_master_velocity", K::Composite, "master", 1, true}},
-       {{"slave_velocity", "csc_efc_slave_velocity", K::Composite, "", 1, true},
-        {"slave_force", "csc_efc_slave_force", K::Force, "", 1, true}}},
-  };
+  return bilateral_roles(
+      {{"master_velocity", "csc_efc_master_velocity", K::Composite, 1}},
+      {{"slave_velocity", "csc_efc_slave_velocity", K::Composite, 1}, {"slave_force", "csc_efc_slave_force", K::Force, 1}});
 }
 
 LinkDelays EfcArchitecture::default_links() const {
-  return bilateral_links(T_);
+  return bilateral_links(plants_.T);
 }
 
 namespace {
@@ -164,9 +139,9 @@ DesignReport EfcArchitecture::analyse(const LinkDelays& delays, bool with_delay_
   r.architecture = name();
   r.theorem = "error-force-compensated three-channel scheme, Eq (6.49)/(6.50) (the baseline of Fig 6.11); nothing "
               "to solve: the compensators follow from ξ, ω, J";
-  r.parameters = {{"a_m1", master_.a1, "1/s²"}, {"a_m2", master_.a2, "1/s"}, {"b_m", master_.b, ""},
-                  {"a_s1", slave_.a1, "1/s²"},  {"a_s2", slave_.a2, "1/s"},  {"b_s", slave_.b, ""},
-                  {"k_e", k_e_, "N·m/rad"},     {"b_e", b_e_, "N·m·s/rad"}, {"T", T_, "s"},
+  r.parameters = {{"a_m1", plants_.master.a1, "1/s²"}, {"a_m2", plants_.master.a2, "1/s"}, {"b_m", plants_.master.b, ""},
+                  {"a_s1", plants_.slave.a1, "1/s²"},  {"a_s2", plants_.slave.a2, "1/s"},  {"b_s", plants_.slave.b, ""},
+                  {"k_e", plants_.k_e, "N·m/rad"},     {"b_e", plants_.b_e, "N·m·s/rad"}, {"T", plants_.T, "s"},
                   {"xi_m", params_.xi_m, ""},   {"xi_s", params_.xi_s, ""},
                   {"omega_m", params_.omega_m, "rad/s"}, {"omega_s", params_.omega_s, "rad/s"},
                   {"J_m", params_.J_m, "input/(rad/s²)"}, {"J_s", params_.J_s, "input/(rad/s²)"},
@@ -182,15 +157,14 @@ DesignReport EfcArchitecture::analyse(const LinkDelays& delays, bool with_delay_
                                  "C1 = C_s + s J_s, C4 = −(C_m/J_m + s) J_m; p, i, d = coefficients of 1, 1/s, s";
   if (!gains_given_)
     for (const auto& w : design::efc_warnings(params_)) r.warnings.push_back(w);
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
   const EfcLaw law = law_of(g);
   const EfcCompensator Cm(g.C_m, N_), C4(g.C4, N_), Cs(g.C_s, N_), C1(g.C1, N_);
-  const EfcLoop loop = build_efc_loop(law, Cm, C4, Cs, C1, master_, slave_, k_e_, b_e_, T_ms, T_sm);
+  const EfcLoop loop = build_efc_loop(law, Cm, C4, Cs, C1, plants_.master, plants_.slave, plants_.k_e, plants_.b_e, T_ms, T_sm);
   analyse_loop(loop.system, with_delay_margin, r, 10);
   try {
     const Eigen::VectorXd x = loop_steady_state(loop.system, loop.B + loop.c);
-    const double F_e = k_e_ * x(2) + b_e_ * x(3);
+    const double F_e = plants_.k_e * x(2) + plants_.b_e * x(3);
     r.steady_state = {{"x_m1_per_N", x(0), "rad/N"},
                       {"x_s1_per_N", x(2), "rad/N"},
                       {"e_m_per_N", x(0) - x(2), "rad/N"},
@@ -199,8 +173,7 @@ DesignReport EfcArchitecture::analyse(const LinkDelays& delays, bool with_delay_
   } catch (const design::DesignError& e) {
     r.warnings.push_back(std::string("steady state: ") + e.what());
   }
-  if (std::abs(T_ms - T_) > 1e-12 || std::abs(T_sm - T_) > 1e-12)
-    r.warnings.push_back("the injected delays differ from the design delay T = " + g17(T_) + " s");
+  warn_off_design_delay({T_ms, T_sm}, plants_.T, r);
   return r;
 }
 
@@ -217,17 +190,13 @@ std::unique_ptr<NodeLaw> EfcArchitecture::make_law(const std::string& role, cons
 
 std::string EfcArchitecture::canonical() const {
   const auto& g = gains_;
-  std::string c = "efc";
-  for (double v : {master_.a1, master_.a2, master_.b, slave_.a1, slave_.a2, slave_.b, k_e_, b_e_, T_, N_, g.C_m.p,
-                   g.C_m.i, g.C_s.p, g.C_s.i, g.C1.p, g.C1.i, g.C1.d, g.C4.p, g.C4.i, g.C4.d, g.C2, g.C5, g.C6})
-    c += ":" + g17(v);
-  return c;
+  return "efc" + canonical_numbers(plants_) +
+         canonical_numbers({N_, g.C_m.p, g.C_m.i, g.C_s.p, g.C_s.i, g.C1.p, g.C1.i, g.C1.d, g.C4.p, g.C4.i, g.C4.d, g.C2,
+                            g.C5, g.C6});
 }
 
 const model::JointModel* EfcArchitecture::nominal_model(const std::string& role) const {
-  if (role == "master") return &master_;
-  if (role == "slave") return &slave_;
-  return nullptr;
+  return bilateral_model(role, plants_.master, plants_.slave);
 }
 
 std::vector<std::string> EfcMasterNodeLaw::record_columns() const {
@@ -244,20 +213,9 @@ void EfcMasterNodeLaw::step(LawStep& io) noexcept {
   const double u = law_.master_input(F_h, cm, F_e_d, c4);  // Eq (6.49)
   const double F_r = law_.reflected_force(F_e_d);
   io.command[0] = u;
-  for (int o = 0; o < 2; ++o) {
-    io.out[static_cast<std::size_t>(o)].n = 1;
-    io.out[static_cast<std::size_t>(o)].n_extra = 0;
-  }
-  io.out[0].v[0] = V_m;
-  io.out[1].v[0] = F_r;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = V_m;
-  r[2] = V_s_d;
-  r[3] = F_e_d;
-  r[4] = F_h;
-  r[5] = F_r;
-  r[6] = u;
+  put_output(io, 0, {V_m});
+  put_output(io, 1, {F_r});
+  put_record(io, {x1, V_m, V_s_d, F_e_d, F_h, F_r, u});
 }
 
 std::vector<std::string> EfcSlaveNodeLaw::record_columns() const {
@@ -272,18 +230,9 @@ void EfcSlaveNodeLaw::step(LawStep& io) noexcept {
   const double c1 = C1_.update(io.t_s, V_m_d);
   const double u = law_.slave_input(F_e, cs, c1);  // Eq (6.49)
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = V_s;
-  io.out[1].n = 1;
-  io.out[1].n_extra = 0;
-  io.out[1].v[0] = F_e;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = V_s;
-  r[2] = V_m_d;
-  r[3] = F_e;
-  r[4] = u;
+  put_output(io, 0, {V_s});
+  put_output(io, 1, {F_e});
+  put_record(io, {x1, V_s, V_m_d, F_e, u});
 }
 
 std::unique_ptr<Architecture> make_efc_architecture() { return std::make_unique<EfcArchitecture>(); }

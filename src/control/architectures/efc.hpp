@@ -40,6 +40,7 @@
 #include <Eigen/Dense>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "design/delay_system.hpp"
 #include "design/efc.hpp"
 
@@ -95,22 +96,14 @@ EfcLoop build_efc_loop(const EfcLaw& law, const EfcCompensator& Cm, const EfcCom
 
 class EfcArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "efc"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("efc");
 
   const design::EfcGains& gains() const noexcept { return gains_; }
   double derivative_filter() const noexcept { return N_; }
 
  private:
-  model::JointModel master_{}, slave_{};
-  double k_e_ = 0, b_e_ = 0, T_ = 0, N_ = 200;
+  AnalysisPlants plants_;  ///< the analysis plants, environment and design delay
+  double N_ = 200;
   design::EfcParams params_{};
   bool gains_given_ = false;
   design::EfcGains gains_{};

@@ -4,23 +4,15 @@
 #include "config/number_text.hpp"
 
 #include <cmath>
-#include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 
 namespace csc::control {
 
 namespace {
-
-model::JointModel read_joint(const config::Section& s) {
-  model::JointModel m;
-  m.a1 = s.number_or("a1", 0.0, {"1/s²", -1e6, 1e6, false, "x2' = a1 x1 + a2 x2 + b u (analysis, plant: nominal)"});
-  m.a2 = s.number("a2", {"1/s", -1e6, 1e6, false, "x2' = a1 x1 + a2 x2 + b u (analysis, plant: nominal)"});
-  m.b = s.number("b", {"(rad/s²)/input", 0, 1e6, true, "input gain"});
-  return m;
-}
 
 using config::g17;
 
@@ -56,12 +48,7 @@ EfcPdLoop build_efc_pd_loop(const EfcPdLaw& law, const model::JointModel& mp, co
 }
 
 void EfcPdArchitecture::read(const config::Section& d) {
-  master_ = read_joint(d.section("master", {"master plant model x2' = a1 x1 + a2 x2 + b u"}));
-  slave_ = read_joint(d.section("slave", {"slave plant model x2' = a1 x1 + a2 x2 + b (u − F_e)"}));
-  const config::Section env = d.section("environment", {"environment F_e = k_e x + b_e ẋ (analysis only)"});
-  k_e_ = env.number("k_e", {"N·m/rad", 0, 1e6, false, "environment stiffness"});
-  b_e_ = env.number_or("b_e", 0.0, {"N·m·s/rad", 0, 1e6, false, "environment damping"});
-  T_ = d.number("T_s", {"s", 0, 10, false, "design delay (default of the master–slave links)"});
+  plants_ = read_analysis_plants(d, "input gain");
   law_.tau_e_gain = d.boolean_or("environment_compensation", true, {"τ_e = F_e in the slave law (Eq 9.29)"}) ? 1.0 : 0.0;
   const config::Section g = d.section("gains", {"PD gains of Eq (9.29) (the thesis' GA values: Eq 9.31)"});
   law_.g.k_pm = g.number("k_pm", {"input/rad", -1e9, 1e9, false, "master P gain on e_m = y_s(t − T) − y_m"});
@@ -76,44 +63,32 @@ std::vector<RoleTemplate> EfcPdArchitecture::roles() const {
   using K = seam::StreamKind;
   // States travel as a Composite stream: the position as the primary value, the velocity as
   // one extra (full-state) value.
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", 1, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", 1, true},
-        {"slave_state", "csc_efcpd_slave_state", K::Composite, "slave", 1, true}},
-       {{"master_state", "csc_efcpd_master_state", K::Composite, "", 1, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", 1, true}}},
-      {"slave",
-       {{"master_state", "csc_efcpd_master_state", K::Composite, "master", 1, true}},
-       {{"slave_state", "csc_efcpd_slave_state", K::Composite, "", 1, true}}},
-  };
+  return bilateral_roles({{"master_state", "csc_efcpd_master_state", K::Composite, 1}},
+                         {{"slave_state", "csc_efcpd_slave_state", K::Composite, 1}});
 }
 
 LinkDelays EfcPdArchitecture::default_links() const {
-  return bilateral_links(T_);
+  return bilateral_links(plants_.T);
 }
 
 DesignReport EfcPdArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
   DesignReport r;
   r.architecture = name();
   r.theorem = "EFC-PD on delayed positions, Eq (9.28)/(9.29) (the baseline of Figs 9.8/9.9); nothing to solve";
-  r.parameters = {{"a_m1", master_.a1, "1/s²"}, {"a_m2", master_.a2, "1/s"}, {"b_m", master_.b, ""},
-                  {"a_s1", slave_.a1, "1/s²"},  {"a_s2", slave_.a2, "1/s"},  {"b_s", slave_.b, ""},
-                  {"k_e", k_e_, "N·m/rad"},     {"b_e", b_e_, "N·m·s/rad"}, {"T", T_, "s"},
+  r.parameters = {{"a_m1", plants_.master.a1, "1/s²"}, {"a_m2", plants_.master.a2, "1/s"}, {"b_m", plants_.master.b, ""},
+                  {"a_s1", plants_.slave.a1, "1/s²"},  {"a_s2", plants_.slave.a2, "1/s"},  {"b_s", plants_.slave.b, ""},
+                  {"k_e", plants_.k_e, "N·m/rad"},     {"b_e", plants_.b_e, "N·m·s/rad"}, {"T", plants_.T, "s"},
                   {"environment_compensation", law_.tau_e_gain, ""}};
   r.gains = {{"k_pm", law_.g.k_pm, "input/rad"}, {"k_dm", law_.g.k_dm, "input·s/rad"},
              {"k_ps", law_.g.k_ps, "input/rad"}, {"k_ds", law_.g.k_ds, "input·s/rad"}};
   r.solutions = {r.gains};
   r.choice_rule = "given in the trial file (design.gains)";
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
-  const EfcPdLoop loop = build_efc_pd_loop(law_, master_, slave_, k_e_, b_e_, T_ms, T_sm);
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
+  const EfcPdLoop loop = build_efc_pd_loop(law_, plants_.master, plants_.slave, plants_.k_e, plants_.b_e, T_ms, T_sm);
   analyse_loop(loop.system, with_delay_margin, r, 8);
   try {
     const Eigen::VectorXd x = loop_steady_state(loop.system, loop.B + loop.c);
-    const double F_e = k_e_ * x(2) + b_e_ * x(3);
+    const double F_e = plants_.k_e * x(2) + plants_.b_e * x(3);
     r.steady_state = {{"x_m1_per_N", x(0), "rad/N"},
                       {"x_s1_per_N", x(2), "rad/N"},
                       {"e_m_per_N", x(0) - x(2), "rad/N"},
@@ -125,8 +100,7 @@ DesignReport EfcPdArchitecture::analyse(const LinkDelays& delays, bool with_dela
                                                    "master and slave is free)"
                                                  : ""));
   }
-  if (std::abs(T_ms - T_) > 1e-12 || std::abs(T_sm - T_) > 1e-12)
-    r.warnings.push_back("the injected delays differ from the design delay T = " + g17(T_) + " s");
+  warn_off_design_delay({T_ms, T_sm}, plants_.T, r);
   return r;
 }
 
@@ -139,17 +113,12 @@ std::unique_ptr<NodeLaw> EfcPdArchitecture::make_law(const std::string& role, co
 }
 
 std::string EfcPdArchitecture::canonical() const {
-  std::string c = "efc_pd";
-  for (double v : {master_.a1, master_.a2, master_.b, slave_.a1, slave_.a2, slave_.b, k_e_, b_e_, T_, law_.tau_e_gain,
-                   law_.g.k_pm, law_.g.k_dm, law_.g.k_ps, law_.g.k_ds})
-    c += ":" + g17(v);
-  return c;
+  return "efc_pd" + canonical_numbers(plants_) +
+         canonical_numbers({law_.tau_e_gain, law_.g.k_pm, law_.g.k_dm, law_.g.k_ps, law_.g.k_ds});
 }
 
 const model::JointModel* EfcPdArchitecture::nominal_model(const std::string& role) const {
-  if (role == "master") return &master_;
-  if (role == "slave") return &slave_;
-  return nullptr;
+  return bilateral_model(role, plants_.master, plants_.slave);
 }
 
 std::vector<std::string> EfcPdMasterNodeLaw::record_columns() const {
@@ -164,21 +133,9 @@ void EfcPdMasterNodeLaw::step(LawStep& io) noexcept {
   const double u = law_.master_input(F_m, e, e_dot);
   const double F_r = law_.reflected_force(e, e_dot);
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 1;
-  io.out[0].v[0] = y;
-  io.out[0].v[1] = v;
-  io.out[1].n = 1;
-  io.out[1].n_extra = 0;
-  io.out[1].v[0] = F_r;
-  double* r = io.record.data();
-  r[0] = y;
-  r[1] = v;
-  r[2] = ys_d;
-  r[3] = e;
-  r[4] = F_m;
-  r[5] = F_r;
-  r[6] = u;
+  put_output(io, 0, {y, v}, 1);  // the position, then the velocity as an extra value
+  put_output(io, 1, {F_r});
+  put_record(io, {y, v, ys_d, e, F_m, F_r, u});
 }
 
 std::vector<std::string> EfcPdSlaveNodeLaw::record_columns() const {
@@ -192,17 +149,8 @@ void EfcPdSlaveNodeLaw::step(LawStep& io) noexcept {
   const double e = ym_d - y, e_dot = vm_d - v;
   const double u = law_.slave_input(e, e_dot, F_e);  // Eq (9.29), τ_e = F_e
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 1;
-  io.out[0].v[0] = y;
-  io.out[0].v[1] = v;
-  double* r = io.record.data();
-  r[0] = y;
-  r[1] = v;
-  r[2] = ym_d;
-  r[3] = e;
-  r[4] = F_e;
-  r[5] = u;
+  put_output(io, 0, {y, v}, 1);  // the position, then the velocity as an extra value
+  put_record(io, {y, v, ym_d, e, F_e, u});
 }
 
 std::unique_ptr<Architecture> make_efc_pd_architecture() { return std::make_unique<EfcPdArchitecture>(); }

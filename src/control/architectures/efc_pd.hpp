@@ -33,6 +33,7 @@
 #include <Eigen/Dense>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "design/delay_system.hpp"
 #include "design/efc.hpp"
 
@@ -62,46 +63,21 @@ EfcPdLoop build_efc_pd_loop(const EfcPdLaw& law, const model::JointModel& master
 
 class EfcPdArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "efc_pd"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("efc_pd");
 
   const EfcPdLaw& law() const noexcept { return law_; }
 
  private:
-  model::JointModel master_{}, slave_{};
-  double k_e_ = 0, b_e_ = 0, T_ = 0;
+  AnalysisPlants plants_;  ///< the analysis plants, environment and design delay
   EfcPdLaw law_{};
 };
 
 /// Ports: in[0] operator force, in[1] slave state (y_s, ẏ_s) delayed; out[0] master state,
 /// out[1] reflected force.
-class EfcPdMasterNodeLaw final : public NodeLaw {
- public:
-  explicit EfcPdMasterNodeLaw(const EfcPdLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  EfcPdLaw law_;
-};
+CSC_NODE_LAW(EfcPdMasterNodeLaw, EfcPdLaw);
 
 /// Ports: in[0] master state (y_m, ẏ_m) delayed; out[0] slave state.
-class EfcPdSlaveNodeLaw final : public NodeLaw {
- public:
-  explicit EfcPdSlaveNodeLaw(const EfcPdLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  EfcPdLaw law_;
-};
+CSC_NODE_LAW(EfcPdSlaveNodeLaw, EfcPdLaw);
 
 std::unique_ptr<Architecture> make_efc_pd_architecture();
 

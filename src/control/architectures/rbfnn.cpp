@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <complex>
-#include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/architectures/sc_standard.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
@@ -68,19 +68,8 @@ void RbfnnArchitecture::read(const config::Section& d) {
 
 std::vector<RoleTemplate> RbfnnArchitecture::roles() const {
   using K = seam::StreamKind;
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", 1, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", 1, true},
-        {"slave_force", "csc_slave_force", K::Force, "slave", 1, true}},
-       {{"master_state", "csc_master_state", K::Composite, "", 2, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", 1, true}}},
-      {"slave",
-       {{"master_state", "csc_master_state", K::Composite, "master", 2, true}},
-       {{"slave_force", "csc_slave_force", K::Force, "", 1, true}}},
-  };
+  return bilateral_roles({{"master_state", "csc_master_state", K::Composite, 2}},
+                         {{"slave_force", "csc_slave_force", K::Force, 1}});
 }
 
 LinkDelays RbfnnArchitecture::default_links() const {
@@ -101,8 +90,7 @@ DesignReport RbfnnArchitecture::analyse(const LinkDelays& delays, bool with_dela
              {"l_s", s.g.l, ""},   {"k_s_surface", s.g.k, "1/s"}, {"eta_s", s.g.eta, ""}, {"delta_s", s.g.delta, ""}};
   r.solutions = {r.gains};
   r.choice_rule = "the printed parameters (Eq 3.26); no design conditions";
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
 
   // Linearization at rest with frozen weights Ŵ = 0 and |s| < φ (sat linear), built by a small
   // probe of the runtime law objects on the analysis plants:
@@ -186,10 +174,11 @@ std::string RbfnnArchitecture::canonical() const {
   return "rbfnn" + sc_canonical_numbers(v);
 }
 
+// Nothing to solve: the gains are the printed parameters (Eq 3.25/3.26).
+void RbfnnArchitecture::solve() {}
+
 const model::JointModel* RbfnnArchitecture::nominal_model(const std::string& role) const {
-  if (role == "master") return &p_.analysis_master;
-  if (role == "slave") return &p_.analysis_slave;
-  return nullptr;
+  return bilateral_model(role, p_.analysis_master, p_.analysis_slave);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -227,25 +216,11 @@ void RbfnnMasterNodeLaw::step(LawStep& io) noexcept {
   x2_prev_ = x2;
   t_prev_ = io.t_s;
   io.command[0] = u;
-  io.out[0].n = 2;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = x1;
-  io.out[0].v[1] = x2;
-  io.out[1].n = 1;
-  io.out[1].n_extra = 0;
-  io.out[1].v[0] = F_r;
+  put_output(io, 0, {x1, x2});
+  put_output(io, 1, {F_r});
   double w2 = 0.0;
   for (int j = 0; j < L.net.nodes; ++j) w2 += W_[static_cast<std::size_t>(j)] * W_[static_cast<std::size_t>(j)];
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = x_r_;
-  r[3] = s;
-  r[4] = std::sqrt(w2);
-  r[5] = F_m;
-  r[6] = F_r;
-  r[7] = u;
-  r[8] = x_r_ - x1;
+  put_record(io, {x1, x2, x_r_, s, std::sqrt(w2), F_m, F_r, u, x_r_ - x1});
 }
 
 std::vector<std::string> RbfnnSlaveNodeLaw::record_columns() const {
@@ -284,22 +259,10 @@ void RbfnnSlaveNodeLaw::step(LawStep& io) noexcept {
   F_prev_ = F_e;
   t_prev_ = io.t_s;
   io.command[0] = u;
-  io.out[0].n = 1;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = F_f_;
+  put_output(io, 0, {F_f_});
   double w2 = 0.0;
   for (int j = 0; j < L.net.nodes; ++j) w2 += W_[static_cast<std::size_t>(j)] * W_[static_cast<std::size_t>(j)];
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = xm_d;
-  r[3] = x_d_;
-  r[4] = s;
-  r[5] = std::sqrt(w2);
-  r[6] = F_e;
-  r[7] = F_f_;
-  r[8] = u;
-  r[9] = xm_d - x1;
+  put_record(io, {x1, x2, xm_d, x_d_, s, std::sqrt(w2), F_e, F_f_, u, xm_d - x1});
 }
 
 }  // namespace csc::control

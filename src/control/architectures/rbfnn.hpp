@@ -143,15 +143,7 @@ static_assert(std::is_trivially_copyable_v<RbfnnParams>);
 
 class RbfnnArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "rbfnn"; }
-  void read(const config::Section& design) override;
-  void solve() override {}  // nothing to solve: the gains are the printed parameters
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("rbfnn");
 
   const RbfnnParams& params() const noexcept { return p_; }
 

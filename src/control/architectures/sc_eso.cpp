@@ -3,9 +3,9 @@
 #include "config/number_text.hpp"
 
 #include <cmath>
-#include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 
@@ -56,13 +56,14 @@ void ScEsoArchitecture::read(const config::Section& d) {
     analysis_master_ = params_.sc.master;
     analysis_slave_ = params_.sc.slave;
   }
-  if (auto g = d.optional_section("gains", {"explicit gains (e.g. from a tuner): the conditions are then not solved"})) {
-    gains_given_ = true;
-    given_sc_ = read_sc_gains(*g, params_.sc);
+  given_.read(d, [&](const config::Section& g) {
+    design::ScEsoGains G;
+    G.sc = read_sc_gains(g, params_.sc);
     const auto N = static_cast<std::size_t>(n + 1);
-    if (g->has("L_me")) given_L_me_ = as_vector(g->numbers("L_me", {"", -1e12, 1e12, false, "master observer gains (n+1)"}, N, N));
-    if (g->has("L_se")) given_L_se_ = as_vector(g->numbers("L_se", {"", -1e12, 1e12, false, "slave observer gains (n+1)"}, N, N));
-  }
+    if (g.has("L_me")) G.L_me = as_vector(g.numbers("L_me", {"", -1e12, 1e12, false, "master observer gains (n+1)"}, N, N));
+    if (g.has("L_se")) G.L_se = as_vector(g.numbers("L_se", {"", -1e12, 1e12, false, "slave observer gains (n+1)"}, N, N));
+    return G;
+  });
   try {
     design::validate_sc_params(params_.sc);
   } catch (const design::DesignError& e) {
@@ -76,14 +77,13 @@ void ScEsoArchitecture::read(const config::Section& d) {
 
 void ScEsoArchitecture::solve() {
   const design::EsoNominal nm = design::sc_eso_nominal(params_.sc.master), ns = design::sc_eso_nominal(params_.sc.slave);
-  if (gains_given_) {
-    sc_design_ = {};
-    sc_design_.gains = given_sc_;
-    sc_design_.regular = {given_sc_};
-    sc_design_.rule = "given in the trial file (design.gains); the controller conditions were not solved";
-    gains_.sc = given_sc_;
-    gains_.L_me = given_L_me_.size() ? given_L_me_ : design::eso_gains(nm, params_.master_observer);
-    gains_.L_se = given_L_se_.size() ? given_L_se_ : design::eso_gains(ns, params_.slave_observer);
+  if (given_.given()) {
+    const design::ScEsoGains& G = given_.value();
+    sc_design_ = given_design<design::ScStandardDesign>(
+        G.sc, "given in the trial file (design.gains); the controller conditions were not solved");
+    gains_.sc = G.sc;
+    gains_.L_me = G.L_me.size() ? G.L_me : design::eso_gains(nm, params_.master_observer);
+    gains_.L_se = G.L_se.size() ? G.L_se : design::eso_gains(ns, params_.slave_observer);
     return;
   }
   const design::ScEsoDesign D = design::design_sc_eso(params_);
@@ -119,21 +119,9 @@ ExtendedStateObserver ScEsoArchitecture::slave_observer(double h) const {
 std::vector<RoleTemplate> ScEsoArchitecture::roles() const {
   using K = seam::StreamKind;
   const int n = params_.sc.master.order();
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", 1, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", 1, true},
-        {"slave_state", "csc_slave_estimated_state", K::Composite, "slave", n, true}},
-       {{"master_state", "csc_master_estimated_state", K::Composite, "", n, true},
-        {"master_force", "csc_master_force", K::Force, "", 1, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", 1, true}}},
-      {"slave",
-       {{"master_state", "csc_master_estimated_state", K::Composite, "master", n, true},
-        {"master_force", "csc_master_force", K::Force, "master", 1, true}},
-       {{"slave_state", "csc_slave_estimated_state", K::Composite, "", n, true}}},
-  };
+  return bilateral_roles(
+      {{"master_state", "csc_master_estimated_state", K::Composite, n}, {"master_force", "csc_master_force", K::Force, 1}},
+      {{"slave_state", "csc_slave_estimated_state", K::Composite, n}});
 }
 
 LinkDelays ScEsoArchitecture::default_links() const {
@@ -151,24 +139,14 @@ DesignReport ScEsoArchitecture::analyse(const LinkDelays& delays, bool with_dela
   for (int i = 0; i <= n; ++i) r.parameters.push_back({"w" + std::to_string(i), params_.master_observer(i), ""});
   for (int i = 0; i <= n; ++i) r.parameters.push_back({"r" + std::to_string(i), params_.slave_observer(i), ""});
   r.gains = eso_gain_quantities(gains_);
-  for (const auto& g : sc_design_.regular) r.solutions.push_back(eso_gain_quantities({g, gains_.L_me, gains_.L_se}));
-  for (const auto& d : sc_design_.discarded) {
-    std::string s;
-    for (const auto& q : sc_gain_quantities(d.gains)) s += q.name + "=" + g17(q.value).substr(0, 10) + " ";
-    r.discarded.push_back(s + ": " + d.reason);
-  }
-  r.choice_rule = sc_design_.rule + (sc_design_.search.empty() ? "" : " [" + sc_design_.search + "]") +
-                  "; observer gains: unique (linear in L)";
-  if (gains_given_) {
-    const Eigen::VectorXd res = design::sc_eso_conditions(params_, gains_);
-    char b[160];
-    std::snprintf(b, sizeof b, "given gains: largest scaled residual of the 5n+3 design conditions %.3g",
-                  res.cwiseAbs().maxCoeff());
-    r.warnings.push_back(b);
-  }
+  report_roots(sc_design_, [&](const design::ScGains& g) { return eso_gain_quantities({g, gains_.L_me, gains_.L_se}); },
+               [](const design::ScGains& g) { return quantities_label(sc_gain_quantities(g)); }, r);
+  r.choice_rule = rule_with_search(sc_design_.rule, sc_design_.search) + "; observer gains: unique (linear in L)";
+  if (given_.given())
+    r.warnings.push_back(given_gains_residual("scaled residual of the 5n+3 design conditions",
+                                              design::sc_eso_conditions(params_, gains_).cwiseAbs().maxCoeff()));
 
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
   // Loop from the runtime law and observer objects: z = [x_m (n), x̂_m (n+1), x_s (n), x̂_s (n+1)]
   // on the analysis plants (default the design models) with the nominal environment.
   const ScEsoMasterLaw m = master_law();
@@ -210,8 +188,7 @@ DesignReport ScEsoArchitecture::analyse(const LinkDelays& delays, bool with_dela
                              "actual plants) with the nominal environment; nonlinear terms are left to the observers"
                            : "the stability report analyses the loop on the design models (no model mismatch); give "
                              "design.analysis_plants to analyse it on the (linearized) actual plants");
-  if (std::abs(T_ms - P.T) > 1e-12 || std::abs(T_sm - P.T) > 1e-12)
-    r.warnings.push_back("the injected delays differ from the design delay T = " + g17(P.T) + " s");
+  warn_off_design_delay({T_ms, T_sm}, P.T, r);
   return r;
 }
 
@@ -238,9 +215,7 @@ std::string ScEsoArchitecture::canonical() const {
 
 const model::JointModel* ScEsoArchitecture::nominal_model(const std::string& role) const {
   if (params_.sc.master.order() != 2) return nullptr;
-  if (role == "master") return &master_joint_;
-  if (role == "slave") return &slave_joint_;
-  return nullptr;
+  return bilateral_model(role, master_joint_, slave_joint_);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -270,36 +245,18 @@ std::vector<std::string> ScEsoMasterNodeLaw::record_columns() const {
 void ScEsoMasterNodeLaw::step(LawStep& io) noexcept {
   const int n = law_.sc.n;
   const double y = io.device->position[0];
-  if (!started_) {
-    obs_.reset();
-    if (start_from_measurement_) {
-      std::array<double, ExtendedStateObserver::kMax> x0{};
-      x0[0] = y;
-      obs_.reset(x0.data());
-    }
-    started_ = true;
-  } else {
-    obs_.advance(u_prev_, y_prev_, io.t_s - t_prev_);  // ZOH of last period's input and output
-  }
+  update_observer(io.t_s, y);
   const auto& xh = obs_.estimates();
   std::array<double, kScMaxOrder> xs_d{};
   for (int i = 0; i < n; ++i) xs_d[static_cast<std::size_t>(i)] = io.in[1].value(i);
   const double F_m = io.in[0].value(0);
   const double u = law_.input(xh.data(), xs_d.data(), F_m);  // Eq (3.12)
   const double F_r = law_.sc.reflected_force(xs_d.data());
-  u_prev_ = law_.observer_input(u);
-  y_prev_ = y;
-  t_prev_ = io.t_s;
+  hold(io.t_s, law_.observer_input(u), y);
   io.command[0] = u;
-  io.out[0].n = static_cast<std::uint16_t>(n);
-  io.out[0].n_extra = 0;
-  for (int i = 0; i < n; ++i) io.out[0].v[i] = xh[static_cast<std::size_t>(i)];
-  io.out[1].n = 1;
-  io.out[1].n_extra = 0;
-  io.out[1].v[0] = F_m;
-  io.out[2].n = 1;
-  io.out[2].n_extra = 0;
-  io.out[2].v[0] = F_r;
+  put_output(io, 0, xh.data(), n);
+  put_output(io, 1, {F_m});
+  put_output(io, 2, {F_r});
   std::size_t c = 0;
   io.record[c++] = y;
   io.record[c++] = io.device->velocity[0];
@@ -320,30 +277,16 @@ std::vector<std::string> ScEsoSlaveNodeLaw::record_columns() const {
 void ScEsoSlaveNodeLaw::step(LawStep& io) noexcept {
   const int n = law_.sc.n;
   const double y = io.device->position[0];
-  if (!started_) {
-    obs_.reset();
-    if (start_from_measurement_) {
-      std::array<double, ExtendedStateObserver::kMax> x0{};
-      x0[0] = y;
-      obs_.reset(x0.data());
-    }
-    started_ = true;
-  } else {
-    obs_.advance(u_prev_, y_prev_, io.t_s - t_prev_);
-  }
+  update_observer(io.t_s, y);
   const auto& xh = obs_.estimates();
   std::array<double, kScMaxOrder> xm_d{};
   for (int i = 0; i < n; ++i) xm_d[static_cast<std::size_t>(i)] = io.in[0].value(i);
   const double F_d = io.in[1].value(0);
   const double F_e = io.device->force[0];
   const double u = law_.input(xh.data(), xm_d.data(), F_d);  // Eq (3.13)
-  u_prev_ = law_.observer_input(u, xh.data(), F_e);
-  y_prev_ = y;
-  t_prev_ = io.t_s;
+  hold(io.t_s, law_.observer_input(u, xh.data(), F_e), y);
   io.command[0] = u;
-  io.out[0].n = static_cast<std::uint16_t>(n);
-  io.out[0].n_extra = 0;
-  for (int i = 0; i < n; ++i) io.out[0].v[i] = xh[static_cast<std::size_t>(i)];
+  put_output(io, 0, xh.data(), n);
   std::size_t c = 0;
   io.record[c++] = y;
   io.record[c++] = io.device->velocity[0];
@@ -353,7 +296,7 @@ void ScEsoSlaveNodeLaw::step(LawStep& io) noexcept {
   io.record[c++] = F_d;
   io.record[c++] = F_e;
   io.record[c++] = u;
-  io.record[c++] = u_prev_;
+  io.record[c++] = held_input();
   io.record[c++] = xm_d[0] - y;  // tracking error against the delayed (estimated) master position
 }
 

@@ -65,15 +65,7 @@ static_assert(std::is_trivially_copyable_v<ScEsoSlaveLaw>);
 
 class ScEsoArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "sc_eso"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("sc_eso");
 
   const design::ScEsoParams& params() const noexcept { return params_; }
   const design::ScEsoGains& gains() const noexcept { return gains_; }
@@ -90,9 +82,8 @@ class ScEsoArchitecture final : public Architecture {
   bool analysis_given_ = false;
   bool slave_from_sensor_ = true;
   bool start_from_measurement_ = true;
-  bool gains_given_ = false;
-  design::ScGains given_sc_;
-  Eigen::VectorXd given_L_me_, given_L_se_;  ///< empty: solved
+  /// design.gains: the controller's used as they are; L_me, L_se empty: from the polynomials.
+  GivenGains<design::ScEsoGains> given_;
   design::ScStandardDesign sc_design_;
   design::ScEsoGains gains_;
   model::JointModel master_joint_{}, slave_joint_{};
@@ -100,36 +91,18 @@ class ScEsoArchitecture final : public Architecture {
 
 /// Ports: in[0] operator force, in[1] slave estimated state (n); out[0] master estimated state
 /// (n), out[1] operator force forwarded, out[2] reflected force.
-class ScEsoMasterNodeLaw final : public NodeLaw {
+class ScEsoMasterNodeLaw final : public ObservedLawNode<ScEsoMasterLaw> {
  public:
-  ScEsoMasterNodeLaw(const ScEsoMasterLaw& law, const ExtendedStateObserver& obs, bool start_from_measurement)
-      : law_(law), obs_(obs), start_from_measurement_(start_from_measurement) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  ScEsoMasterLaw law_;
-  ExtendedStateObserver obs_;
-  bool start_from_measurement_;
-  bool started_ = false;
-  double t_prev_ = 0.0, u_prev_ = 0.0, y_prev_ = 0.0;
+  using ObservedLawNode::ObservedLawNode;
+  CSC_NODE_LAW_INTERFACE;
 };
 
 /// Ports: in[0] master estimated state (n), in[1] operator force (both delayed); out[0]
 /// slave estimated state (n).
-class ScEsoSlaveNodeLaw final : public NodeLaw {
+class ScEsoSlaveNodeLaw final : public ObservedLawNode<ScEsoSlaveLaw> {
  public:
-  ScEsoSlaveNodeLaw(const ScEsoSlaveLaw& law, const ExtendedStateObserver& obs, bool start_from_measurement)
-      : law_(law), obs_(obs), start_from_measurement_(start_from_measurement) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  ScEsoSlaveLaw law_;
-  ExtendedStateObserver obs_;
-  bool start_from_measurement_;
-  bool started_ = false;
-  double t_prev_ = 0.0, u_prev_ = 0.0, y_prev_ = 0.0;
+  using ObservedLawNode::ObservedLawNode;
+  CSC_NODE_LAW_INTERFACE;
 };
 
 }  // namespace csc::control

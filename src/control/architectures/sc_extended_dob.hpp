@@ -40,6 +40,7 @@
 #include <string>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/eso.hpp"
 #include "design/sc_extended_dob.hpp"
 
@@ -92,49 +93,23 @@ static_assert(std::is_trivially_copyable_v<ScxSlaveLaw>);
 
 /// Ports: in[0] operator force, in[1 + i] x̂ of slave i + 1 (2 values); out[0] x̂_m (2),
 /// out[1] operator force forwarded, out[2] reflected force.
-class ScxMasterNodeLaw final : public NodeLaw {
+class ScxMasterNodeLaw final : public ObservedLawNode<ScxMasterLaw> {
  public:
-  ScxMasterNodeLaw(const ScxMasterLaw& law, const ExtendedStateObserver& obs, bool from_measurement)
-      : law_(law), obs_(obs), from_measurement_(from_measurement) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  ScxMasterLaw law_;
-  ExtendedStateObserver obs_;
-  bool from_measurement_;
-  bool started_ = false;
-  double t_prev_ = 0.0, u_prev_ = 0.0, y_prev_ = 0.0;
+  using ObservedLawNode::ObservedLawNode;
+  CSC_NODE_LAW_INTERFACE;
 };
 
 /// Ports: in[2i] x̂ of master i + 1 (2 values), in[2i + 1] its operator force (delayed);
 /// out[0] x̂_s (2).
-class ScxSlaveNodeLaw final : public NodeLaw {
+class ScxSlaveNodeLaw final : public ObservedLawNode<ScxSlaveLaw> {
  public:
-  ScxSlaveNodeLaw(const ScxSlaveLaw& law, const ExtendedStateObserver& obs, bool from_measurement)
-      : law_(law), obs_(obs), from_measurement_(from_measurement) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  ScxSlaveLaw law_;
-  ExtendedStateObserver obs_;
-  bool from_measurement_;
-  bool started_ = false;
-  double t_prev_ = 0.0, u_prev_ = 0.0, y_prev_ = 0.0;
+  using ObservedLawNode::ObservedLawNode;
+  CSC_NODE_LAW_INTERFACE;
 };
 
 class ScExtendedDobArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "sc_extended_dob"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("sc_extended_dob");
 
   const design::ScExtendedDobParams& params() const noexcept { return params_; }
   const design::ScExtendedDobDesign& design() const noexcept { return design_; }
@@ -148,6 +123,11 @@ class ScExtendedDobArchitecture final : public Architecture {
   ExtendedStateObserver slave_observer(int j) const;
 
  private:
+  /// design.masters / design.slaves: nominal and actual joints, k_f, k_e, b_e, α, delays.
+  void read_nodes(const MultilateralNodes& nodes);
+  /// design.observer, condition, delay_model, solution and gains (after read_nodes: R_m).
+  void read_choices(const config::Section& d);
+
   design::ScExtendedDobParams params_;
   design::ScExtendedDobOptions options_;
   Eigen::VectorXd k_e_, b_e_;  ///< nominal environment per slave
@@ -156,8 +136,8 @@ class ScExtendedDobArchitecture final : public Architecture {
   bool from_measurement_ = true;
   std::vector<model::JointModel> m_joint_, s_joint_, m_actual_, s_actual_;
   bool actual_given_ = false;
-  bool gains_given_ = false, solution_ignored_ = false;
-  design::ScExtendedDobGains given_;
+  GivenGains<design::ScExtendedDobGains> given_;  ///< design.gains: used as they are, conditions not solved
+  bool solution_ignored_ = false;  ///< design.solution present but design.gains win
   std::vector<Eigen::VectorXd> given_L_m_, given_L_s_;  ///< empty vectors: solved
   design::ScExtendedDobDesign design_;
   std::vector<Eigen::VectorXd> L_m_, L_s_;

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 
@@ -180,63 +181,42 @@ void ScFuzzyNdobArchitecture::read(const config::Section& d) {
     if (!(P.lambda_m < 0)) o->fail("lambda_m", "must be < 0 (Eq 4.5: a negative constant)");
     if (!(P.lambda_s < 0)) o->fail("lambda_s", "must be < 0 (Eq 4.5: a negative constant)");
   }
-  if (auto gs = d.optional_section("gains", {"explicit gains (e.g. from a tuner): the conditions are then not solved"})) {
-    gains_given_ = true;
+  given_.read(d, [&](const config::Section& gs) {
     const config::NumberSpec any{"", -1e9, 1e9, false, "gain"};
-    given_.c_m1 = gs->number("c_m1", any);
-    given_.c_m2 = gs->number("c_m2", any);
-    given_.c_s1 = gs->number("c_s1", any);
-    given_.c_s2 = gs->number("c_s2", any);
-    given_.r_s1 = gs->number("r_s1", any);
-    given_.r_s2 = gs->number("r_s2", any);
-    given_.g2 = gs->number("g2", any);
-    given_.r_m1 = gs->number_or("r_m1", P.k_f * P.k_e, {"", -1e9, 1e9, false, "default k_f k_e"});
-    given_.r_m2 = gs->number_or("r_m2", P.k_f * P.b_e, {"", -1e9, 1e9, false, "default k_f b_e"});
-  }
+    design::ScFuzzyNdobGains G;
+    G.c_m1 = gs.number("c_m1", any);
+    G.c_m2 = gs.number("c_m2", any);
+    G.c_s1 = gs.number("c_s1", any);
+    G.c_s2 = gs.number("c_s2", any);
+    G.r_s1 = gs.number("r_s1", any);
+    G.r_s2 = gs.number("r_s2", any);
+    G.g2 = gs.number("g2", any);
+    G.r_m1 = gs.number_or("r_m1", P.k_f * P.k_e, {"", -1e9, 1e9, false, "default k_f k_e"});
+    G.r_m2 = gs.number_or("r_m2", P.k_f * P.b_e, {"", -1e9, 1e9, false, "default k_f b_e"});
+    return G;
+  });
 }
 
 void ScFuzzyNdobArchitecture::solve() {
-  if (gains_given_) {
-    design_ = {};
-    design_.gains = given_;
-    design_.regular = {given_};
-    design_.implemental = design::fuzzy_implemental_gains(params_, given_);
-    design_.rule = "given in the trial file (design.gains); the design conditions were not solved";
-    return;
-  }
-  design_ = design::design_sc_fuzzy_ndob(params_);
+  design_ = given_or_solved<design::ScFuzzyNdobDesign>(given_, [&] { return design::design_sc_fuzzy_ndob(params_); });
+  // d_ij = c_j + a_ij (Eq 4.21) of the given gains
+  if (given_.given()) design_.implemental = design::fuzzy_implemental_gains(params_, given_.value());
 }
 
 std::vector<RoleTemplate> ScFuzzyNdobArchitecture::roles() const {
   using K = seam::StreamKind;
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", 1, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", 1, true},
-        {"slave_state", "sc_fuzzy_slave_state", K::Composite, "slave", 2, true}},
-       {{"master_state", "sc_fuzzy_master_state", K::Composite, "", 2, true},
-        {"master_force", "sc_fuzzy_master_force", K::Force, "", 1, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", 1, true}}},
-      {"slave",
-       {{"master_state", "sc_fuzzy_master_state", K::Composite, "master", 2, true},
-        {"master_force", "sc_fuzzy_master_force", K::Force, "master", 1, true}},
-       {{"slave_state", "sc_fuzzy_slave_state", K::Composite, "", 2, true}}},
-  };
+  return bilateral_roles(
+      {{"master_state", "sc_fuzzy_master_state", K::Composite, 2}, {"master_force", "sc_fuzzy_master_force", K::Force, 1}},
+      {{"slave_state", "sc_fuzzy_slave_state", K::Composite, 2}});
 }
 
 LinkDelays ScFuzzyNdobArchitecture::default_links() const {
   return bilateral_links(params_.T);
 }
 
-DesignReport ScFuzzyNdobArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
-  const auto& P = params_;
-  const auto& G = design_.gains;
-  DesignReport r;
-  r.architecture = name();
-  r.theorem = "Ch 4: TS-fuzzy PDC (Eq 4.14-4.16, 4.21) + NDOB (Eq 4.18/4.20), state convergence conditions "
-              "Eq (4.22)-(4.28) derived from the laws with x(t-T) ~ x - T x' (Eq 4.25 corrected)";
+namespace {
+
+void report_parameters(const design::ScFuzzyNdobParams& P, DesignReport& r) {
   r.parameters = {{"J_mn", P.master.J, "kg·m²"},  {"B_mn", P.master.B, "N·m·s/rad"}, {"m_mn", P.master.m, "kg"},
                   {"l_mn", P.master.l, "m"},       {"J_sn", P.slave.J, "kg·m²"},      {"B_sn", P.slave.B, "N·m·s/rad"},
                   {"m_sn", P.slave.m, "kg"},       {"l_sn", P.slave.l, "m"},          {"g", P.master.g, "m/s²"},
@@ -245,11 +225,24 @@ DesignReport ScFuzzyNdobArchitecture::analyse(const LinkDelays& delays, bool wit
                   {"p1", P.p1, "1/s²"},            {"p2", P.p2, "1/s"},               {"q1", P.q1, "1/s²"},
                   {"q2", P.q2, "1/s"},             {"ndob", P.ndob ? 1.0 : 0.0, ""},  {"lambda_m", P.lambda_m, "1/s"},
                   {"lambda_s", P.lambda_s, "1/s"}};
-  auto gains_of = [](const design::ScFuzzyNdobGains& g) {
-    return std::vector<Quantity>{{"c_m1", g.c_m1, "1/s²"}, {"c_m2", g.c_m2, "1/s"}, {"c_s1", g.c_s1, "1/s²"},
-                                 {"c_s2", g.c_s2, "1/s"},  {"r_s1", g.r_s1, "N·m/rad"}, {"r_s2", g.r_s2, "N·m·s/rad"},
-                                 {"g2", g.g2, ""},         {"r_m1", g.r_m1, "N·m/rad"}, {"r_m2", g.r_m2, "N·m·s/rad"}};
-  };
+}
+
+std::vector<Quantity> gains_of(const design::ScFuzzyNdobGains& g) {
+  return std::vector<Quantity>{{"c_m1", g.c_m1, "1/s²"}, {"c_m2", g.c_m2, "1/s"}, {"c_s1", g.c_s1, "1/s²"},
+                               {"c_s2", g.c_s2, "1/s"},  {"r_s1", g.r_s1, "N·m/rad"}, {"r_s2", g.r_s2, "N·m·s/rad"},
+                               {"g2", g.g2, ""},         {"r_m1", g.r_m1, "N·m/rad"}, {"r_m2", g.r_m2, "N·m·s/rad"}};
+}
+
+}  // namespace
+
+DesignReport ScFuzzyNdobArchitecture::analyse(const LinkDelays& delays, bool with_delay_margin) const {
+  const auto& P = params_;
+  const auto& G = design_.gains;
+  DesignReport r;
+  r.architecture = name();
+  r.theorem = "Ch 4: TS-fuzzy PDC (Eq 4.14-4.16, 4.21) + NDOB (Eq 4.18/4.20), state convergence conditions "
+              "Eq (4.22)-(4.28) derived from the laws with x(t-T) ~ x - T x' (Eq 4.25 corrected)";
+  report_parameters(P, r);
   r.gains = gains_of(G);
   const auto& D = design_.implemental;
   for (int side = 0; side < 2; ++side)
@@ -257,28 +250,24 @@ DesignReport ScFuzzyNdobArchitecture::analyse(const LinkDelays& delays, bool wit
       for (int j = 0; j < 2; ++j)
         r.gains.push_back({std::string(side ? "d_s" : "d_m") + std::to_string(i + 1) + std::to_string(j + 1),
                            side ? D.d_s[i][j] : D.d_m[i][j], j == 0 ? "1/s²" : "1/s"});
-  for (const auto& g : design_.regular) r.solutions.push_back(gains_of(g));
-  for (const auto& d : design_.discarded) {
+  report_roots(design_, gains_of, [](const design::ScFuzzyNdobGains& g) {
     char b[240];
-    std::snprintf(b, sizeof b, "c_m1=%.6g c_m2=%.6g c_s1=%.6g c_s2=%.6g r_s1=%.6g r_s2=%.6g g2=%.6g: ", d.gains.c_m1,
-                  d.gains.c_m2, d.gains.c_s1, d.gains.c_s2, d.gains.r_s1, d.gains.r_s2, d.gains.g2);
-    r.discarded.push_back(b + d.reason);
-  }
+    std::snprintf(b, sizeof b, "c_m1=%.6g c_m2=%.6g c_s1=%.6g c_s2=%.6g r_s1=%.6g r_s2=%.6g g2=%.6g: ", g.c_m1, g.c_m2,
+                  g.c_s1, g.c_s2, g.r_s1, g.r_s2, g.g2);
+    return std::string(b);
+  }, r);
   r.choice_rule = design_.rule + "; d_ij = c_j + a_ij (Eq 4.21)" + (design_.search.empty() ? "" : "; search: " + design_.search);
-  if (gains_given_) {
+  if (given_.given()) {
     double worst = 0;
     try {
       worst = design::sc_fuzzy_conditions(P, G).cwiseAbs().maxCoeff();
     } catch (const design::DesignError&) {
       worst = INFINITY;
     }
-    char b[160];
-    std::snprintf(b, sizeof b, "given gains: largest scaled residual of the derived design conditions %.3g", worst);
-    r.warnings.push_back(b);
+    r.warnings.push_back(given_gains_residual("scaled residual of the derived design conditions", worst));
   }
 
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
   const FuzzyNdobMasterLaw m = make_fuzzy_master_law(P, G, D);
   const FuzzyNdobSlaveLaw s = make_fuzzy_slave_law(P, G, D);
   const FuzzyNdobLoop loop = build_fuzzy_ndob_loop(m, s, P.master, P.slave, P.ndob, P.lambda_m, P.lambda_s, T_ms, T_sm);
@@ -317,6 +306,9 @@ DesignReport ScFuzzyNdobArchitecture::analyse(const LinkDelays& delays, bool wit
   }
   return r;
 }
+
+// No linear nominal model: the plants are pendulum links (use `pendulum_sim`).
+const model::JointModel* ScFuzzyNdobArchitecture::nominal_model(const std::string&) const { return nullptr; }
 
 std::unique_ptr<NodeLaw> ScFuzzyNdobArchitecture::make_law(const std::string& role, const config::Section& node) const {
   if (role == "operator")
@@ -359,27 +351,10 @@ void FuzzyNdobMasterNodeLaw::step(LawStep& io) noexcept {
   obs_.applied(io.t_s, x2, law_.drift(x1, x2), law_.input_rate(x1, x2, u));
   const double F_r = law_.reflected_force(xs1, xs2);
   io.command[0] = u;
-  io.out[0].n = 2;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = x1;
-  io.out[0].v[1] = x2;
-  io.out[1].n = 1;
-  io.out[1].n_extra = 0;
-  io.out[1].v[0] = F_m;
-  io.out[2].n = 1;
-  io.out[2].n_extra = 0;
-  io.out[2].v[0] = F_r;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = xs1;
-  r[3] = xs2;
-  r[4] = F_m;
-  r[5] = F_r;
-  r[6] = u;
-  r[7] = d_hat;
-  r[8] = obs_.raw;
-  r[9] = law_.pdc.ts.h1(x1);
+  put_output(io, 0, {x1, x2});
+  put_output(io, 1, {F_m});
+  put_output(io, 2, {F_r});
+  put_record(io, {x1, x2, xs1, xs2, F_m, F_r, u, d_hat, obs_.raw, law_.pdc.ts.h1(x1)});
 }
 
 std::vector<std::string> FuzzyNdobSlaveNodeLaw::record_columns() const {
@@ -395,22 +370,9 @@ void FuzzyNdobSlaveNodeLaw::step(LawStep& io) noexcept {
   const double u = law_.input(x1, x2, xm1, xm2, F_m_d, d_hat);  // Eq (4.19)
   obs_.applied(io.t_s, x2, law_.drift(x1, x2), law_.input_rate(x1, x2, u));
   io.command[0] = u;
-  io.out[0].n = 2;
-  io.out[0].n_extra = 0;
-  io.out[0].v[0] = x1;
-  io.out[0].v[1] = x2;
-  double* r = io.record.data();
-  r[0] = x1;
-  r[1] = x2;
-  r[2] = xm1;
-  r[3] = xm2;
-  r[4] = F_m_d;
-  r[5] = io.device->force[0];  // measured contact force (the device's force channel)
-  r[6] = u;
-  r[7] = d_hat;
-  r[8] = obs_.raw;
-  r[9] = xm1 - x1;
-  r[10] = law_.pdc.ts.h1(x1);
+  put_output(io, 0, {x1, x2});
+  // measured contact force (the device's force channel) (io.device->force[0])
+  put_record(io, {x1, x2, xm1, xm2, F_m_d, io.device->force[0], u, d_hat, obs_.raw, xm1 - x1, law_.pdc.ts.h1(x1)});
 }
 
 }  // namespace csc::control

@@ -24,6 +24,7 @@
 #include <type_traits>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/ndob.hpp"
 #include "design/sc_fuzzy_ndob.hpp"
 #include "model/fuzzy_ts_link.hpp"
@@ -171,24 +172,14 @@ FuzzyNdobLoop build_fuzzy_ndob_loop(const FuzzyNdobMasterLaw& m, const FuzzyNdob
 
 class ScFuzzyNdobArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "sc_fuzzy_ndob"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  /// No linear nominal model: the plants are pendulum links (use `pendulum_sim`).
-  const model::JointModel* nominal_model(const std::string&) const override { return nullptr; }
+  CSC_ARCHITECTURE_INTERFACE("sc_fuzzy_ndob");
 
   const design::ScFuzzyNdobParams& params() const noexcept { return params_; }
   const design::ScFuzzyNdobDesign& design() const noexcept { return design_; }
 
  private:
   design::ScFuzzyNdobParams params_;
-  bool gains_given_ = false;
-  design::ScFuzzyNdobGains given_{};
+  GivenGains<design::ScFuzzyNdobGains> given_;  ///< design.gains: used as they are, conditions not solved
   design::ScFuzzyNdobDesign design_;
 };
 

@@ -3,9 +3,9 @@
 #include "config/number_text.hpp"
 
 #include <cmath>
-#include <cstdio>
 
 #include "config/section.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/loop_analysis.hpp"
 #include "control/operator_law.hpp"
 
@@ -195,10 +195,7 @@ ScProbedLoop sc_probe_loop(const ScLoopRhs& f, int dim, double T_ms, double T_sm
 
 void ScStandardArchitecture::read(const config::Section& d) {
   params_ = read_sc_standard_params(d);
-  if (auto g = d.optional_section("gains", {"explicit gains (e.g. from a tuner): the conditions are then not solved"})) {
-    gains_given_ = true;
-    given_ = read_sc_gains(*g, params_);
-  }
+  given_.read(d, [&](const config::Section& g) { return read_sc_gains(g, params_); });
   try {
     design::validate_sc_params(params_);
   } catch (const design::DesignError& e) {
@@ -211,34 +208,14 @@ void ScStandardArchitecture::read(const config::Section& d) {
 }
 
 void ScStandardArchitecture::solve() {
-  if (gains_given_) {
-    design_ = {};
-    design_.gains = given_;
-    design_.regular = {given_};
-    design_.rule = "given in the trial file (design.gains); the design conditions were not solved";
-    return;
-  }
-  design_ = design::design_sc_standard(params_);
+  design_ = given_or_solved<design::ScStandardDesign>(given_, [&] { return design::design_sc_standard(params_); });
 }
 
 std::vector<RoleTemplate> ScStandardArchitecture::roles() const {
   using K = seam::StreamKind;
   const int n = params_.master.order();
-  return {
-      {"operator",
-       {{"reflected_force", "csc_master_reflected_force", K::Force, "master", 1, true}},
-       {{"operator_force", "csc_operator_force", K::Force, "", 1, true}}},
-      {"master",
-       {{"operator_force", "csc_operator_force", K::Force, "operator", 1, true},
-        {"slave_state", "csc_slave_state", K::Composite, "slave", n, true}},
-       {{"master_state", "csc_master_state", K::Composite, "", n, true},
-        {"master_force", "csc_master_force", K::Force, "", 1, true},
-        {"reflected_force", "csc_master_reflected_force", K::Force, "", 1, true}}},
-      {"slave",
-       {{"master_state", "csc_master_state", K::Composite, "master", n, true},
-        {"master_force", "csc_master_force", K::Force, "master", 1, true}},
-       {{"slave_state", "csc_slave_state", K::Composite, "", n, true}}},
-  };
+  return bilateral_roles({{"master_state", "csc_master_state", K::Composite, n}, {"master_force", "csc_master_force", K::Force, 1}},
+                         {{"slave_state", "csc_slave_state", K::Composite, n}});
 }
 
 LinkDelays ScStandardArchitecture::default_links() const {
@@ -254,23 +231,13 @@ DesignReport ScStandardArchitecture::analyse(const LinkDelays& delays, bool with
                       : "standard SC: Eq (2.3)/(2.4), Sec 3.1";
   r.parameters = sc_parameter_quantities(P);
   r.gains = sc_gain_quantities(design_.gains);
-  for (const auto& g : design_.regular) r.solutions.push_back(sc_gain_quantities(g));
-  for (const auto& d : design_.discarded) {
-    std::string s;
-    for (const auto& q : sc_gain_quantities(d.gains)) s += q.name + "=" + g17(q.value).substr(0, 10) + " ";
-    r.discarded.push_back(s + ": " + d.reason);
-  }
-  r.choice_rule = design_.rule + (design_.search.empty() ? "" : " [" + design_.search + "]");
-  if (gains_given_) {
-    const Eigen::VectorXd res = design::sc_conditions(P, design_.gains);
-    char b[160];
-    std::snprintf(b, sizeof b, "given gains: largest scaled residual of the 3n+1 design conditions %.3g",
-                  res.cwiseAbs().maxCoeff());
-    r.warnings.push_back(b);
-  }
+  report_roots(design_, sc_gain_quantities, [](const auto& g) { return quantities_label(sc_gain_quantities(g)); }, r);
+  r.choice_rule = rule_with_search(design_.rule, design_.search);
+  if (given_.given())
+    r.warnings.push_back(given_gains_residual("scaled residual of the 3n+1 design conditions",
+                                              design::sc_conditions(P, design_.gains).cwiseAbs().maxCoeff()));
 
-  const double T_ms = delays.at("master_to_slave"), T_sm = delays.at("slave_to_master");
-  r.analysed_delays = {{"T_master_to_slave", T_ms, "s"}, {"T_slave_to_master", T_sm, "s"}};
+  const auto [T_ms, T_sm] = analysed_bilateral_delays(delays, r);
   // The loop built by probing the runtime law objects with the nominal plants and the nominal
   // environment (F_e = k_e x_s1 + b_e x_s2 acting as b_s (u_s − F_e)); z = [x_m; x_s].
   const ScMasterLaw m = make_sc_master_law(design_.gains);
@@ -295,8 +262,7 @@ DesignReport ScStandardArchitecture::analyse(const LinkDelays& delays, bool with
                     {"x_s1_per_N", x(n), "rad/N"},
                     {"F_e_per_N", Ke.dot(xs), ""},
                     {"F_r_per_N", F_r, ""}};
-  if (std::abs(T_ms - P.T) > 1e-12 || std::abs(T_sm - P.T) > 1e-12)
-    r.warnings.push_back("the injected delays differ from the design delay T = " + g17(P.T) + " s");
+  warn_off_design_delay({T_ms, T_sm}, P.T, r);
   return r;
 }
 
@@ -323,9 +289,7 @@ std::string ScStandardArchitecture::canonical() const {
 
 const model::JointModel* ScStandardArchitecture::nominal_model(const std::string& role) const {
   if (params_.master.order() != 2) return nullptr;
-  if (role == "master") return &master_joint_;
-  if (role == "slave") return &slave_joint_;
-  return nullptr;
+  return bilateral_model(role, master_joint_, slave_joint_);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -348,15 +312,9 @@ void ScMasterNodeLaw::step(LawStep& io) noexcept {
   const double u = law_.input(x.data(), xs_d.data(), F_m);
   const double F_r = law_.reflected_force(xs_d.data());
   io.command[0] = u;
-  io.out[0].n = static_cast<std::uint16_t>(n);
-  io.out[0].n_extra = 0;
-  for (int i = 0; i < n; ++i) io.out[0].v[i] = x[static_cast<std::size_t>(i)];
-  io.out[1].n = 1;
-  io.out[1].n_extra = 0;
-  io.out[1].v[0] = F_m;
-  io.out[2].n = 1;
-  io.out[2].n_extra = 0;
-  io.out[2].v[0] = F_r;
+  put_output(io, 0, x.data(), n);
+  put_output(io, 1, {F_m});
+  put_output(io, 2, {F_r});
   std::size_t c = 0;
   for (int i = 0; i < n; ++i) io.record[c++] = x[static_cast<std::size_t>(i)];
   for (int i = 0; i < n; ++i) io.record[c++] = xs_d[static_cast<std::size_t>(i)];
@@ -381,9 +339,7 @@ void ScSlaveNodeLaw::step(LawStep& io) noexcept {
   const double F_d = io.in[1].value(0);
   const double u = law_.input(x.data(), xm_d.data(), F_d);
   io.command[0] = u;
-  io.out[0].n = static_cast<std::uint16_t>(n);
-  io.out[0].n_extra = 0;
-  for (int i = 0; i < n; ++i) io.out[0].v[i] = x[static_cast<std::size_t>(i)];
+  put_output(io, 0, x.data(), n);
   std::size_t c = 0;
   for (int i = 0; i < n; ++i) io.record[c++] = x[static_cast<std::size_t>(i)];
   for (int i = 0; i < n; ++i) io.record[c++] = xm_d[static_cast<std::size_t>(i)];

@@ -35,6 +35,7 @@
 #include <Eigen/Dense>
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "design/delay_system.hpp"
 #include "design/sc_standard.hpp"
 
@@ -124,48 +125,23 @@ inline void sc_read_state(const seam::DeviceState& d, int n, double* x) noexcept
 
 class ScStandardArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "sc_standard"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("sc_standard");
 
   const design::ScStandardParams& params() const noexcept { return params_; }
   const design::ScStandardDesign& design() const noexcept { return design_; }
 
  private:
   design::ScStandardParams params_;
-  bool gains_given_ = false;
-  design::ScGains given_;
+  GivenGains<design::ScGains> given_;  ///< design.gains: used as they are, conditions not solved
   design::ScStandardDesign design_;
   model::JointModel master_joint_{}, slave_joint_{};
 };
 
 /// Ports: in[0] operator force, in[1] slave state (n); out[0] master state (n), out[1]
 /// operator force forwarded, out[2] reflected force.
-class ScMasterNodeLaw final : public NodeLaw {
- public:
-  explicit ScMasterNodeLaw(const ScMasterLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  ScMasterLaw law_;
-};
+CSC_NODE_LAW(ScMasterNodeLaw, ScMasterLaw);
 
 /// Ports: in[0] master state (n), in[1] operator force (both delayed); out[0] slave state.
-class ScSlaveNodeLaw final : public NodeLaw {
- public:
-  explicit ScSlaveNodeLaw(const ScSlaveLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-
- private:
-  ScSlaveLaw law_;
-};
+CSC_NODE_LAW(ScSlaveNodeLaw, ScSlaveLaw);
 
 }  // namespace csc::control

@@ -6,24 +6,19 @@
 #pragma once
 
 #include "control/architecture.hpp"
+#include "control/architecture_kit.hpp"
 #include "control/csc_bilateral_law.hpp"
 #include "design/csc_bilateral.hpp"
 
 namespace csc::control {
 
+std::unique_ptr<Architecture> make_csc_bilateral_architecture();
+
 class CscBilateralArchitecture final : public Architecture {
  public:
-  std::string name() const override { return "csc_bilateral"; }
-  void read(const config::Section& design) override;
-  void solve() override;
-  std::vector<RoleTemplate> roles() const override;
-  LinkDelays default_links() const override;
-  DesignReport analyse(const LinkDelays& delays, bool with_delay_margin) const override;
-  std::unique_ptr<NodeLaw> make_law(const std::string& role, const config::Section& node) const override;
-  std::string canonical() const override;
-  const model::JointModel* nominal_model(const std::string& role) const override;
+  CSC_ARCHITECTURE_INTERFACE("csc_bilateral");
   /// Re-designs from the design keys (not when design.gains were given explicitly).
-  bool supports_redesign() const override { return !gains_given_; }
+  bool supports_redesign() const override { return !given_.given(); }
   /// master_to_slave and slave_to_master (T of Theorem 6.2); the operator's links have none.
   std::vector<std::string> redesign_links() const override { return {"master_to_slave", "slave_to_master"}; }
   /// Theorem 6.2 solved again with T = T_s (and p again when p is full_reflection); refused
@@ -36,37 +31,16 @@ class CscBilateralArchitecture final : public Architecture {
  private:
   design::CscBilateralParams params_;
   bool p_full_reflection_ = false;
-  bool gains_given_ = false;  ///< design.gains in the file: used as they are, conditions not solved
-  design::CscBilateralGains given_{};
+  GivenGains<design::CscBilateralGains> given_;  ///< design.gains: used as they are, conditions not solved
   design::CscBilateralDesign design_;
 };
 
 /// Master law as a node law. Ports: in[0] operator force, in[1] slave composite;
 /// out[0] master composite, out[1] operator force forwarded, out[2] reflected force.
-class CscMasterNodeLaw final : public NodeLaw {
- public:
-  explicit CscMasterNodeLaw(const CscMasterLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-  /// The law's gains and model.
-  const CscMasterLaw& law() const noexcept { return law_; }
-
- private:
-  CscMasterLaw law_;
-};
+CSC_NODE_LAW(CscMasterNodeLaw, CscMasterLaw);
 
 /// Slave law as a node law. Ports: in[0] master composite, in[1] operator force (both
 /// delayed); out[0] slave composite.
-class CscSlaveNodeLaw final : public NodeLaw {
- public:
-  explicit CscSlaveNodeLaw(const CscSlaveLaw& law) : law_(law) {}
-  std::vector<std::string> record_columns() const override;
-  void step(LawStep& io) noexcept override;
-  /// The law's gains and model.
-  const CscSlaveLaw& law() const noexcept { return law_; }
-
- private:
-  CscSlaveLaw law_;
-};
+CSC_NODE_LAW(CscSlaveNodeLaw, CscSlaveLaw);
 
 }  // namespace csc::control
