@@ -3,10 +3,15 @@
 // its scenario and one line of the table in architecture.cpp:
 //
 //   - given or solved gains: `design.gains` read once, and the design it stands for;
-//   - the design report: solutions, discarded roots, given-gain residuals, analysed delays;
+//   - shared keys: joints, the composite gains, p or full_reflection, the analysis plants;
+//   - the design report: solutions, discarded roots, given-gain residuals, analysed delays,
+//     the canonical numbers;
+//   - the composite master node of the three-channel architectures (Ch 6, 10);
 //   - k × l nodes (Ch 5, 11, 12): node names, roles with their ports, links and design delays,
 //     the node counts and per-node keys;
 //   - the delayed closed loop x' = A0 x + Σ A_τ x(t − τ) assembled entry by entry.
+// The roles of the bilateral architectures are bilateral_roles (architecture.hpp), the node-law
+// scaffolding LawNode / CSC_NODE_LAW (node_law.hpp) and ObservedLawNode (eso.hpp).
 //
 // Nothing here knows an architecture's equations; those stay in its own files.
 #pragma once

@@ -14,8 +14,6 @@ namespace csc::control {
 
 namespace {
 
-using config::g17;
-
 constexpr int kN = 4;
 
 }  // namespace

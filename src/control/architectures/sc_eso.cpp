@@ -13,8 +13,6 @@ namespace csc::control {
 
 namespace {
 
-using config::g17;
-
 Eigen::VectorXd as_vector(const std::vector<double>& v) {
   return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
 }

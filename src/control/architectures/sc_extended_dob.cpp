@@ -577,7 +577,6 @@ const model::JointModel* ScExtendedDobArchitecture::nominal_model(const std::str
 // ---------------------------------------------------------------------------------------
 // Node laws
 
-
 std::vector<std::string> ScxMasterNodeLaw::record_columns() const {
   std::vector<std::string> c = {"x_m1", "x_m2", "x_m1_hat", "x_m2_hat", "d_m_hat"};
   for (int i = 0; i < law_.l; ++i) c.push_back("x_s" + one_based(i) + "_1_hat_delayed");
