@@ -29,7 +29,7 @@
 #include <thread>
 #include <vector>
 
-#include "control/csc_bilateral_arch.hpp"
+#include "control/architectures/csc_bilateral.hpp"
 #include "model/rk4.hpp"
 #include "runtime/child_process.hpp"
 #include "runtime/offline_sim.hpp"

@@ -21,7 +21,7 @@
 
 #include "config/number_text.hpp"
 #include "control/closed_loop.hpp"
-#include "control/csc_bilateral_arch.hpp"
+#include "control/architectures/csc_bilateral.hpp"
 #include "control/loop_analysis.hpp"
 #include "runtime/offline_sim.hpp"
 #include "runtime/trial.hpp"

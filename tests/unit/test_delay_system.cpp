@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "control/closed_loop.hpp"
-#include "control/csc_bilateral_arch.hpp"
+#include "control/architectures/csc_bilateral.hpp"
 #include "control/loop_analysis.hpp"
 #include "design/delay_system.hpp"
 #include "runtime/trial.hpp"
