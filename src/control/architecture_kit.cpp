@@ -245,7 +245,7 @@ void DelayedLoop::add(double tau, int row, int col, double v) {
   it->second(row, col) += v;
 }
 
-design::DelaySystem DelayedLoop::system() const {
+design::DelaySystem DelayedLoop::delay_system() const {
   design::DelaySystem s = sys_;
   for (const auto& [tau, M] : by_delay_) s.delayed.push_back({tau, M});
   return s;

@@ -307,7 +307,7 @@ class DelayedLoop {
   /// Adds `v` to entry (row, col) of the matrix of delay `tau`.
   void add(double tau, int row, int col, double v);
   /// The system, delay terms in ascending delay.
-  design::DelaySystem system() const;
+  design::DelaySystem delay_system() const;
 
  private:
   int n_;

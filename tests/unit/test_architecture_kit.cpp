@@ -47,7 +47,7 @@ TEST(ArchitectureKit, DelayedLoopSharesOneMatrixPerDelayInAscendingOrder) {
   loop.add(0.2, 1, 0, 4.0);
   loop.add(0.1, 1, 1, 5.0);
   loop.add(0.2, 1, 0, 0.5);   // same delay, same entry: summed
-  const design::DelaySystem s = loop.system();
+  const design::DelaySystem s = loop.delay_system();
   EXPECT_EQ(s.A0(0, 1), 1.0);
   EXPECT_EQ(s.A0(1, 0), 2.0);
   EXPECT_EQ(s.A0(1, 1), 3.0);

@@ -347,7 +347,7 @@ MlLoop build_ml_loop(const design::CscMultilateralParams& P, const VectorXd& b_e
     // constant F_m^i(t − T): its delay does not matter at rest
     for (int i = 0; i < k; ++i) L.B(2 * (k + j) + 1, i) += pl.b * U(0, 2 + k + i);
   }
-  L.sys = loop.system();
+  L.sys = loop.delay_system();
   return L;
 }
 

@@ -477,7 +477,7 @@ design::DelaySystem build_observer_loop(const ScExtendedDobArchitecture& a, cons
     const ExtendedStateObserver obs = a.slave_observer(j);
     add_node({kPer * (k + j), &s_actual[Z(j)], k_e(j), b_e(j), &obs}, in, loop, B);
   }
-  return loop.system();
+  return loop.delay_system();
 }
 
 }  // namespace
