@@ -82,3 +82,10 @@ target_link_libraries(test_wan_testbed PRIVATE csc_test_deps)
 csc_test_pch(test_wan_testbed)
 gtest_discover_tests(test_wan_testbed DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 120)
+
+# The live dashboard and report.html in headless Chromium (in a network namespace of its own);
+# screenshots and the runs' recordings are kept in test-output/browser.
+add_test(NAME browser.dashboard_and_report
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/browser/test_dashboard.py --bin $<TARGET_FILE_DIR:csc-launch>
+          --config ${PROJECT_SOURCE_DIR}/config --out ${PROJECT_BINARY_DIR}/test-output/browser)
+set_tests_properties(browser.dashboard_and_report PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 600)
