@@ -406,6 +406,25 @@ void check_one_listener_per_port(Trial& t, const TrialNode& n, const config::Sec
   }
 }
 
+// Profile wan: each client node names the discovery server by the locator the serving node
+// announces (its first interface, its public address), when that node is in the trial and the
+// client reaches it at that public address (WanSettings::server_lan_address says why).
+void link_wan_clients(Trial& t) {
+  const TrialNode* server = nullptr;
+  for (const auto& n : t.nodes)
+    if (n.network.profile == transport::NetworkProfile::Wan && n.network.wan.serve_discovery && !n.network.interfaces.empty())
+      server = server ? server : &n;
+  if (!server) return;
+  const auto& sw = server->network.wan;
+  for (auto& n : t.nodes) {
+    auto& w = n.network.wan;
+    if (n.network.profile != transport::NetworkProfile::Wan || w.serve_discovery || w.server_address != sw.public_address)
+      continue;
+    w.server_lan_address = server->network.interfaces.front();
+    w.server_wan_address = sw.public_address;
+  }
+}
+
 }  // namespace
 
 transport::NetworkSettings Trial::network_for(const std::string& participant) const {
@@ -673,6 +692,7 @@ std::unique_ptr<Trial> load_trial(const std::string& path, const std::vector<std
     }
     t->nodes.push_back(std::move(n));
   }
+  link_wan_clients(*t);
 
   config::check_unknown_keys(root);
 

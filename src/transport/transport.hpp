@@ -265,6 +265,14 @@ struct WanSettings {
   bool serve_discovery = false;         ///< this participant is the discovery server (on listen_port)
   std::string server_address;           ///< the discovery server, as this site reaches it (dotted IPv4)
   std::uint32_t server_port = 0;        ///< its port
+  /// Not keys: the serving participant's own locator (its first interface and its public
+  /// address), set by the trial loader from the serving node's section. A client names the
+  /// server with exactly the locator the server announces: Fast DDS 2.9 reuses a TCP sender
+  /// resource only for a byte-equal locator, and every other form of the same connection adds
+  /// one more sender resource, each sending every message again (37 copies of each sample
+  /// measured before this: 9 Mbit/s for a 0.25 Mbit/s stream).
+  std::string server_lan_address;
+  std::string server_wan_address;
   bool operator==(const WanSettings&) const = default;
 };
 

@@ -82,6 +82,12 @@ target_link_libraries(test_wan_testbed PRIVATE csc_test_deps)
 csc_test_pch(test_wan_testbed)
 gtest_discover_tests(test_wan_testbed DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 120)
+add_executable(test_wan_trial test_wan_trial.cpp)
+target_link_libraries(test_wan_trial PRIVATE csc_test_deps)
+csc_test_pch(test_wan_trial)
+add_dependencies(test_wan_trial csc-launch csc-node csc-master csc-slave csc-operator csc-sim)
+gtest_discover_tests(test_wan_trial DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 400)
 
 # The live dashboard and report.html in headless Chromium (in a network namespace of its own);
 # screenshots and the runs' recordings are kept in test-output/browser.

@@ -233,6 +233,15 @@ TEST(TrialConfig, WanProfileReadsEachSiteAndRefusesWhatCannotRun) {
   EXPECT_FALSE(s.wan.serve_discovery);
   EXPECT_EQ(s.wan.server_address, "198.51.100.10");
   EXPECT_EQ(s.wan.server_port, 7410u);
+  // The client names the server by the locator the server announces (its first interface and
+  // public address), not only the address it reaches it at: one TCP sender resource, not one
+  // per form of the locator (each of which sent every message again).
+  EXPECT_EQ(s.wan.server_lan_address, "192.168.10.20");
+  EXPECT_EQ(s.wan.server_wan_address, "198.51.100.10");
+  EXPECT_TRUE(m.wan.server_lan_address.empty());
+  // A client reaching the server at another address than the one it announces keeps its own.
+  const auto other = runtime::load_trial(f, {"nodes.slave.network.wan.discovery_server.address=198.51.100.99"});
+  EXPECT_TRUE(other->node("slave")->network.wan.server_lan_address.empty());
   ASSERT_EQ(t->processes.size(), 2u);  // one per site: one forwarded port each
   EXPECT_EQ(t->processes[0].nodes, (std::vector<std::string>{"operator", "master"}));
 
@@ -243,6 +252,8 @@ TEST(TrialConfig, WanProfileReadsEachSiteAndRefusesWhatCannotRun) {
   EXPECT_EQ(la.wan.server_address, "192.168.10.20");
   EXPECT_EQ(la.wan.server_port, 7410u);
   EXPECT_EQ(la.wan.listen_port, 40001u);
+  EXPECT_EQ(la.wan.server_lan_address, "192.168.10.20");
+  EXPECT_EQ(la.wan.server_wan_address, "198.51.100.10");
   const auto lb = transport::dds::wan_client_settings(s, 40002);
   EXPECT_EQ(lb.wan.server_address, "198.51.100.10");
   EXPECT_EQ(lb.wan.listen_port, 40002u);

@@ -81,6 +81,8 @@ NetworkSettings wan_client_settings(const NetworkSettings& node_settings, std::u
     s.wan.serve_discovery = false;
     s.wan.server_address = s.interfaces.empty() ? std::string() : s.interfaces.front();
     s.wan.server_port = s.wan.listen_port;
+    s.wan.server_lan_address = s.wan.server_address;
+    s.wan.server_wan_address = s.wan.public_address;
   }
   s.wan.listen_port = own_port != 0 ? own_port : free_tcp_port(first);
   return s;

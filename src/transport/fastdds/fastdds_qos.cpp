@@ -161,8 +161,14 @@ void wan_transport_and_discovery(const NetworkSettings& s, fdds::DomainParticipa
     b.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
     eprosima::fastdds::rtps::RemoteServerAttributes server;
     server.guidPrefix = wan_server_prefix(s);
-    server.metatrafficUnicastLocatorList.push_back(
-        tcp_locator(s.wan.server_address, s.wan.server_port, s.wan.server_port));
+    // The server's locator as the server announces it (LAN part and WAN address) when the trial
+    // file names the serving node (WanSettings::server_lan_address); else the address this site
+    // reaches it at.
+    const bool announced = !s.wan.server_lan_address.empty() && !s.wan.server_wan_address.empty();
+    rtps::Locator_t at = tcp_locator(announced ? s.wan.server_lan_address : s.wan.server_address, s.wan.server_port,
+                                     s.wan.server_port);
+    if (announced) rtps::IPLocator::setWan(at, s.wan.server_wan_address);
+    server.metatrafficUnicastLocatorList.push_back(at);
     b.discovery_config.m_DiscoveryServers.push_back(server);
     b.discovery_config.discoveryServer_client_syncperiod = eprosima::fastrtps::Duration_t(0, 250'000'000u);
   }
