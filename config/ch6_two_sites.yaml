@@ -29,6 +29,14 @@ network:
   backend: fastdds
   profile: wan
 
+safety:
+  # Across sites TCP repairs a lost segment by sending it again: a sample may arrive a few
+  # hundred ms late, never lost. The design delay T_s = 0.5 s hides any lateness below it (a
+  # sample becomes visible at its stamp + 0.5 s), so a sample is stale, and a silent peer lost,
+  # only after 0.4 s (the LAN defaults, 0.05 s and 0.1 s, would stop the trial at each repair).
+  max_latency_s: 0.4
+  peer_timeout_s: 0.4
+
 runtime:
   processes: per_host   # one process (one participant, one forwarded port) per site
   ready_timeout_s: 60   # the other lab may start later
@@ -44,6 +52,7 @@ nodes:
         public_address: 198.51.100.10   # lab a's NAT, seen from lab b
         listen_port: 7410               # forwarded (TCP) by lab a's NAT to this host
         serve_discovery: true           # this site's node process runs the discovery server
+        uplink_kbit_s: 10000            # lab a's uplink: csc-design warns when its streams need more
   master:
     host: a
     device: {type: linear_joint_sim, plant: nominal}
@@ -60,3 +69,4 @@ nodes:
         public_address: 203.0.113.20    # lab b's NAT, seen from lab a
         listen_port: 7420               # forwarded (TCP) by lab b's NAT to this host
         discovery_server: {address: 198.51.100.10, port: 7410}  # lab a's NAT and port
+        uplink_kbit_s: 10000            # lab b's uplink

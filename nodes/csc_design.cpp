@@ -7,6 +7,7 @@
 #include <iostream>
 
 #include "cli_common.hpp"
+#include "runtime/link_budget.hpp"
 #include "config/yaml_emit.hpp"
 
 namespace {
@@ -18,6 +19,38 @@ std::string cx(std::complex<double> z) {
   else
     std::snprintf(b, sizeof b, "%.6g%+.6gj", z.real(), z.imag());
   return b;
+}
+
+// The bandwidth budget's warnings: each site whose streams to the other sites need more than
+// its uplink.
+std::vector<std::string> budget_warnings(const csc::runtime::LinkBudget& b) {
+  std::vector<std::string> w;
+  char m[512];
+  for (const auto& s : b.sites)
+    if (s.over()) {
+      std::snprintf(m, sizeof m,
+                    "site %s sends %.0f kbit/s to the other sites, more than its uplink of %.0f kbit/s "
+                    "(network.wan.uplink_kbit_s): its samples will queue and arrive late or not at all; lower "
+                    "network.wan.send_rate_hz or trial.rate_hz",
+                    s.host.c_str(), s.need_kbit_s, s.uplink_kbit_s);
+      w.emplace_back(m);
+    }
+  return w;
+}
+
+void print_budget_text(const csc::runtime::LinkBudget& b) {
+  if (b.links.empty()) return;
+  std::printf("\nlinks (one sample on the wire: payload + RTPS + security + transport/IP headers):\n");
+  for (const auto& l : b.links)
+    std::printf("  %-8s -> %-8s %-18s %7.1f Hz x %4zu B (%zu + %zu + %zu + %zu) = %8.1f kbit/s\n", l.from.c_str(),
+                l.to.c_str(), l.stream.c_str(), l.rate_hz, l.size.total(), l.size.payload, l.size.rtps, l.size.security,
+                l.size.transport, l.kbit_s());
+  for (const auto& s : b.sites) {
+    std::printf("  site %s to the other sites: %.1f kbit/s", s.host.c_str(), s.need_kbit_s);
+    if (s.uplink_kbit_s > 0) std::printf(" of an uplink of %.0f kbit/s%s", s.uplink_kbit_s, s.over() ? ": OVER" : "");
+    std::printf("\n");
+  }
+  for (const auto& w : budget_warnings(b)) std::printf("warning: %s\n", w.c_str());
 }
 
 void print_text(const csc::runtime::Trial& t) {
@@ -56,7 +89,7 @@ void print_text(const csc::runtime::Trial& t) {
   if (!r.warnings.empty()) std::printf("\n");
 }
 
-void print_yaml(const csc::runtime::Trial& t) {
+void print_yaml(const csc::runtime::Trial& t, const csc::runtime::LinkBudget& b) {
   const auto& r = t.report;
   using csc::config::Text;
   YAML::Emitter e;
@@ -103,7 +136,22 @@ void print_yaml(const csc::runtime::Trial& t) {
     << r.delay_margin_unbounded << YAML::Key << "factor" << YAML::Value << r.delay_margin_factor
     << YAML::Key << "complete" << YAML::Value << r.delay_margin_complete << YAML::EndMap;
   quantities("steady_state_per_newton", r.steady_state);
-  texts("warnings", r.warnings);
+  std::vector<std::string> warnings = r.warnings;
+  for (auto& w : budget_warnings(b)) warnings.push_back(std::move(w));
+  texts("warnings", warnings);
+  e << YAML::Key << "links" << YAML::Value << YAML::BeginSeq;
+  for (const auto& l : b.links)
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "from" << YAML::Value << Text{l.from} << YAML::Key << "to"
+      << YAML::Value << Text{l.to} << YAML::Key << "stream" << YAML::Value << Text{l.stream} << YAML::Key << "rate_hz"
+      << YAML::Value << l.rate_hz << YAML::Key << "wire_bytes" << YAML::Value << l.size.total() << YAML::Key
+      << "kbit_s" << YAML::Value << l.kbit_s() << YAML::EndMap;
+  e << YAML::EndSeq;
+  e << YAML::Key << "sites" << YAML::Value << YAML::BeginSeq;
+  for (const auto& s : b.sites)
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "host" << YAML::Value << Text{s.host} << YAML::Key
+      << "need_kbit_s" << YAML::Value << s.need_kbit_s << YAML::Key << "uplink_kbit_s" << YAML::Value
+      << s.uplink_kbit_s << YAML::Key << "over" << YAML::Value << s.over() << YAML::EndMap;
+  e << YAML::EndSeq;
   e << YAML::EndMap;
   std::cout << e.c_str() << "\n";
 }
@@ -125,7 +173,12 @@ int main(int argc, char** argv) {
   lo.with_delay_margin = true;
   auto trial = csc::cli::load_or_report(args, lo);
   if (!trial) return csc::runtime::kExitConfig;
-  if (format == "yaml") print_yaml(*trial);
-  else print_text(*trial);
+  const auto budget = csc::runtime::link_budget(*trial);
+  if (format == "yaml") {
+    print_yaml(*trial, budget);
+  } else {
+    print_text(*trial);
+    print_budget_text(budget);
+  }
   return 0;
 }

@@ -3,7 +3,7 @@ configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/version.hpp 
 # The loop, node assembly, trial loading, recording: everything a process needs except DDS.
 add_library(csc_runtime STATIC periodic_loop.cpp realtime.cpp recorder.cpp shortest_text.cpp recording.cpp node_runtime.cpp trial.cpp
   offline_sim.cpp delay_redesign.cpp trial_summary.cpp steady_state.cpp tuning.cpp tune_files.cpp itae.cpp config_reference.cpp
-  child_process.cpp)
+  child_process.cpp link_budget.cpp)
 target_include_directories(csc_runtime PUBLIC ${CSC_SRC_INCLUDE} $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>)
 target_link_libraries(csc_runtime PUBLIC csc_control csc_device csc_transport csc_config nlohmann_json::nlohmann_json
   Threads::Threads)

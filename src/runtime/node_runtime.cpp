@@ -161,6 +161,27 @@ void NodeRuntime::flush_inputs() noexcept {
     }
 }
 
+namespace {
+
+// The link's counters of an accepted sample: the sequence numbers skipped since the newest one
+// of the same incarnation (an older one, overtaken on the way, skips none).
+void note_link(InputCounters& c, const transport::Sample& s) noexcept {
+  const bool first = !c.seen;
+  c.seen = true;
+  c.last_n = s.n;
+  c.last_n_extra = s.n_extra;
+  if (first || s.h.incarnation != c.last_incarnation) {
+    c.last_incarnation = s.h.incarnation;
+    c.last_seq = s.h.seq;
+    return;
+  }
+  if (s.h.seq <= c.last_seq) return;
+  c.missing += s.h.seq - c.last_seq - 1;
+  c.last_seq = s.h.seq;
+}
+
+}  // namespace
+
 void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
   transport::Sample& s = scratch_;  // a member: a local Sample would be zeroed (328 bytes) per call
   while (in.sub->pop(s)) {
@@ -194,6 +215,7 @@ void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
       ++in.counters.rejected_stale;
       continue;
     }
+    note_link(in.counters, s);
     // A gap longer than half the peer timeout (or the first sample) restarts the steadiness clock.
     const transport::Sample* prev = in.line->last_arrived();
     if (!prev || s.arrival_ns - prev->arrival_ns > steady_gap_ns()) in.steady_since_ns = s.arrival_ns;
@@ -557,6 +579,12 @@ std::uint64_t NodeRuntime::publish_dropped() const noexcept {
   std::uint64_t d = 0;
   for (const auto& o : outputs_) d += o.pub->dropped();
   return d;
+}
+
+std::uint64_t NodeRuntime::publish_skipped() const noexcept {
+  std::uint64_t n = 0;
+  for (const auto& o : outputs_) n += o.pub->skipped();
+  return n;
 }
 
 std::uint64_t NodeRuntime::publish_write_errors() const noexcept {

@@ -157,6 +157,14 @@ struct InputCounters {
   std::uint64_t backend_dropped = 0;
   std::uint64_t peer_losses = 0;  ///< times this input's peer went silent for more than peer_timeout
   transport::DelayLineCounters delay;
+  /// The link: sequence numbers of the peer never received (lost on the way, dropped by a full
+  /// hand-off queue, or not sent: network.wan.send_rate_hz) and the newest accepted sample's
+  /// value counts (its size on the wire).
+  std::uint64_t missing = 0;
+  std::uint64_t last_seq = 0;
+  std::uint64_t last_incarnation = 0;
+  bool seen = false;
+  int last_n = 0, last_n_extra = 0;
 };
 
 /// Offset of the receiver's clock from a sender's, estimated NTP-style from the round trips
@@ -288,6 +296,9 @@ class NodeRuntime {
   std::uint64_t publish_dropped() const noexcept;
   /// Samples the outputs' middleware failed to send (peers see them as missing).
   std::uint64_t publish_write_errors() const noexcept;
+  /// Samples the transport did not send because a newer one replaced them within the send
+  /// interval (network.wan.send_rate_hz).
+  std::uint64_t publish_skipped() const noexcept;
   /// Faults injected into the outputs (NodeSpec::send_faults; read after the loop stopped).
   const SendFaultCounters& send_fault_counters() const noexcept { return send_fault_counters_; }
   InputCounters input_counters(int i) const noexcept;

@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "config/yaml_emit.hpp"
+#include "runtime/link_budget.hpp"
 #include "runtime/trial.hpp"
 
 namespace csc::runtime {
@@ -94,7 +95,28 @@ void emit_loop(YAML::Emitter& e, const Trial& trial, const TrialNode& node, cons
   e << YAML::EndMap;
 }
 
-void emit_input(YAML::Emitter& e, const NodeRuntime& rt, const InputPortSpec& in, int i) {
+// The link an input came over: what of the peer's sequence never arrived, the arrival rate and
+// the bandwidth (arrivals x the sample's size on the wire, runtime/link_budget.hpp's model with
+// the sender's network settings).
+void emit_link(YAML::Emitter& e, const Trial& trial, const InputPortSpec& in, const InputCounters& c, double run_s) {
+  const TrialNode* peer = trial.node(in.peer);
+  const auto& net = peer ? peer->network : trial.network;
+  // Over the node's run (its loop's ticks): the arrivals of a few accepted samples close
+  // together would make any rate.
+  const double span_s = run_s;
+  const std::uint64_t sent = c.received + c.missing;
+  const std::size_t wire = wire_size(in.kind, in.peer, c.last_n, c.last_n_extra, net).total();
+  const double per_s = span_s > 0 ? static_cast<double>(c.received) / span_s : 0.0;
+  e << YAML::Key << "link" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "missing" << YAML::Value
+    << static_cast<U64>(c.missing) << YAML::Key << "missing_fraction" << YAML::Value
+    << Number{sent ? static_cast<double>(c.missing) / static_cast<double>(sent) : 0.0, "%.6f"} << YAML::Key
+    << "received_per_s" << YAML::Value << Number{per_s, "%.1f"} << YAML::Key << "wire_bytes" << YAML::Value
+    << static_cast<U64>(c.received ? wire : 0) << YAML::Key << "kbit_s" << YAML::Value
+    << Number{per_s * static_cast<double>(wire) * 8e-3, "%.1f"} << YAML::EndMap
+    << YAML::Comment("missing: sequence numbers never received (lost, dropped or not sent)");
+}
+
+void emit_input(YAML::Emitter& e, const Trial& trial, const NodeRuntime& rt, const InputPortSpec& in, int i, double run_s) {
   const auto c = rt.input_counters(i);
   e << YAML::Key << in.name << YAML::Value << YAML::BeginMap;
   e << YAML::Key << "peer" << YAML::Value << Text{in.peer} << YAML::Key << "injected" << YAML::Value << Text{in.delay.describe()};
@@ -108,6 +130,7 @@ void emit_input(YAML::Emitter& e, const NodeRuntime& rt, const InputPortSpec& in
   for (const auto& [k, v] : counts) e << YAML::Key << k << YAML::Value << static_cast<U64>(v);
   emit_quantiles(e, "latency_ms", rt.latency(i), msec, "%.4f");
   emit_quantiles(e, "age_at_visibility_ms", rt.visible_age(i), msec, "%.4f");
+  emit_link(e, trial, in, c, run_s);
   const auto& rtt = rt.rtt(i);
   e << YAML::Key << "rtt_ms" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "p50" << YAML::Value
     << Number{msec(rtt.quantile_ns(0.5)), "%.4f"} << YAML::Key << "p99" << YAML::Value
@@ -138,6 +161,8 @@ void emit_counters(YAML::Emitter& e, const TrialNode& node, const NodeRuntime& r
   e << YAML::Key << "device_zeroed" << YAML::Value << rt.device_zeroed();
   e << YAML::Key << "publish_dropped" << YAML::Value << static_cast<U64>(rt.publish_dropped());
   e << YAML::Key << "publish_write_errors" << YAML::Value << static_cast<U64>(rt.publish_write_errors());
+  e << YAML::Key << "publish_skipped" << YAML::Value << static_cast<U64>(rt.publish_skipped())
+    << YAML::Comment("not sent: a newer sample replaced them (network.wan.send_rate_hz)");
   e << YAML::Key << "nonfinite_commands" << YAML::Value << static_cast<U64>(rt.nonfinite_commands());
   const SendFaultCounters& sf = rt.send_fault_counters();
   e << YAML::Key << "injected_send_faults" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "streams"
@@ -161,7 +186,8 @@ void write_summary(const std::string& path, const Trial& trial, const TrialNode&
   emit_header(e, trial, node, rt, fault, rr, exit_code, message);
   emit_loop(e, trial, node, ls, period_s);
   e << YAML::Key << "inputs" << YAML::Value << YAML::BeginMap;
-  for (std::size_t i = 0; i < node.spec.inputs.size(); ++i) emit_input(e, rt, node.spec.inputs[i], static_cast<int>(i));
+  for (std::size_t i = 0; i < node.spec.inputs.size(); ++i) emit_input(e, trial, rt, node.spec.inputs[i], static_cast<int>(i),
+                                                                static_cast<double>(ls.ticks) * period_s);
   e << YAML::EndMap;
   emit_counters(e, node, rt, rec);
   e << YAML::EndMap;

@@ -152,6 +152,16 @@ void read_wan(const config::Section& n, transport::NetworkSettings& ns) {
     ws.listen_port = static_cast<std::uint32_t>(w->integer_or(
         "listen_port", ws.listen_port,
         {"", 1, 65535, false, "the TCP port the site's NAT forwards to this node process (it listens there)"}));
+    ws.send_rate_hz = w->number_or(
+        "send_rate_hz", ws.send_rate_hz,
+        {"Hz", 0, 20000, false,
+         "samples each stream of this site sends per second at most, the newest (state: the latest wins; the "
+         "others are counted as skipped); 0: every period. For an uplink the streams at trial.rate_hz exceed "
+         "(csc-design prints each link's rate)"});
+    ws.uplink_kbit_s = w->number_or(
+        "uplink_kbit_s", ws.uplink_kbit_s,
+        {"kbit/s", 0, 1e7, false,
+         "the site's uplink: csc-design warns when this site's streams need more (0: not said)"});
     ws.serve_discovery = w->boolean_or("serve_discovery", ws.serve_discovery,
                                        {"this node process runs the trial's discovery server on listen_port (one site)"});
     if (const auto d = w->optional_section("discovery_server",

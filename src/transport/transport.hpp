@@ -54,6 +54,9 @@ class Publisher {
   virtual std::uint64_t dropped() const noexcept = 0;
   /// Queued samples the middleware then failed to send (its write call returned an error).
   virtual std::uint64_t write_errors() const noexcept = 0;
+  /// Queued samples deliberately not sent: a newer one replaced them within a send interval
+  /// (network.wan.send_rate_hz).
+  virtual std::uint64_t skipped() const noexcept { return 0; }
 };
 
 /// Real-time side of an incoming stream.
@@ -265,6 +268,8 @@ struct WanSettings {
   bool serve_discovery = false;         ///< this participant is the discovery server (on listen_port)
   std::string server_address;           ///< the discovery server, as this site reaches it (dotted IPv4)
   std::uint32_t server_port = 0;        ///< its port
+  double send_rate_hz = 0;              ///< samples per second each stream sends at most (0: every period)
+  double uplink_kbit_s = 0;             ///< the site's uplink (csc-design's bandwidth budget; 0: not said)
   /// Not keys: the serving participant's own locator (its first interface and its public
   /// address), set by the trial loader from the serving node's section. A client names the
   /// server with exactly the locator the server announces: Fast DDS 2.9 reuses a TCP sender

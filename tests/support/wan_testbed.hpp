@@ -125,6 +125,10 @@ class WanTestbed {
   }
 
   /// argv run inside a site's namespace ('a', 'b' or 'r'), for spawn_tagged.
+  /// Sets a sysctl (`key=value`, e.g. net.ipv4.tcp_thin_linear_timeouts=1) in a site's
+  /// namespace only (TCP's settings are per network namespace).
+  bool set_sysctl(char site, const std::string& key_value) { return step(in(site, {"/sbin/sysctl", "-q", "-w", key_value})); }
+
   std::vector<std::string> in(char site, const std::vector<std::string>& argv) const {
     std::vector<std::string> out = {"/bin/ip", "netns", "exec", site == 'a' ? ns_a() : site == 'b' ? ns_b() : ns_r()};
     out.insert(out.end(), argv.begin(), argv.end());

@@ -199,6 +199,40 @@ TYPED_TEST(DdsTransportTest, PublishNeverBlocksWhenTheRingIsFull) {
   EXPECT_TRUE(wait_until([&] { return pub->written() + pub->write_errors() == ok; }, 3000ms));
 }
 
+// network.wan.send_rate_hz: a stream sends at most one sample per interval, the newest; the
+// ones a newer sample replaced are counted as skipped and never written.
+TYPED_TEST(DdsTransportTest, ASendRateWritesTheNewestSampleOncePerInterval) {
+  const NetworkSettings s = this->settings();
+  auto a = this->make(s, "csc-test-a");
+  auto b = this->make(s, "csc-test-b");
+  a->set_stream_send_rate(100);  // one sample per 10 ms
+  EXPECT_THROW(a->set_stream_send_rate(-1), std::invalid_argument);
+  auto pub = a->open_publisher(stream_spec("csc_test_composite", StreamKind::Composite, "master"));
+  auto sub = b->open_subscriber(stream_spec("csc_test_composite", StreamKind::Composite, "slave", "master"));
+  ASSERT_TRUE(wait_matched(*pub, *sub));
+  constexpr int kSamples = 200;  // 1 kHz for 200 ms
+  const auto t0 = monotonic_ns();
+  for (int k = 0; k < kSamples; ++k) {
+    ASSERT_TRUE(pub->publish(make_sample(static_cast<std::uint64_t>(k), 1, 0)));
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(std::chrono::nanoseconds(t0 + (k + 1) * 1'000'000)));
+  }
+  ASSERT_TRUE(wait_until([&] { return pub->written() + pub->skipped() >= kSamples - 1; }, 3000ms));
+  std::cout << "[ info ] " << kSamples << " samples at 1 kHz, 100 Hz cap: written " << pub->written() << ", skipped "
+            << pub->skipped() << "\n";
+  EXPECT_GE(pub->written(), 15u);  // 20 intervals in 200 ms; a slow sender thread writes fewer
+  EXPECT_LE(pub->written(), 22u);
+  EXPECT_LE(pub->written() + pub->skipped(), static_cast<std::uint64_t>(kSamples));
+  ASSERT_TRUE(wait_until([&] { return sub->received() == pub->written(); }, 3000ms));
+  Sample out;
+  std::uint64_t last = 0;
+  int n = 0;
+  while (sub->pop(out)) {
+    if (n++ > 0) EXPECT_GE(out.h.seq, last + 5) << "two samples closer than the interval";
+    last = out.h.seq;
+  }
+  EXPECT_EQ(static_cast<std::uint64_t>(n), pub->written());
+}
+
 TYPED_TEST(DdsTransportTest, SubscriberCountsRingFullDropsAndKeepsTheOldest) {
   const NetworkSettings s = this->settings();
   auto a = this->make(s, "csc-test-a");

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <regex>
 
+#include "runtime/link_budget.hpp"
 #include "runtime/trial.hpp"
 #include "transport/dds/wan_profile.hpp"
 #include "support/process.hpp"
@@ -278,4 +279,47 @@ TEST(TrialConfig, WanProfileReadsEachSiteAndRefusesWhatCannotRun) {
   // csc-sim runs the same file without a network.
   EXPECT_NO_THROW(runtime::load_trial(f, {"network.backend=inprocess", "nodes.operator.network.backend=inprocess",
                                           "nodes.master.network.backend=inprocess", "nodes.slave.network.backend=inprocess"}));
+}
+
+// The bandwidth budget (runtime/link_budget.hpp) of config/ch6_two_sites.yaml: the streams that
+// cross between the two processes, each at the trial's rate or network.wan.send_rate_hz, summed
+// per site against its uplink; the wire size grows with the values a sample carries and with
+// the transport (TCP's headers over UDP's).
+TEST(TrialConfig, LinkBudgetSumsEachSitesStreamsAgainstItsUplink) {
+  const std::string f = test::source_path("config/ch6_two_sites.yaml");
+  auto t = runtime::load_trial(f, {});
+  const auto b = runtime::link_budget(*t);
+  ASSERT_EQ(b.links.size(), 3u);  // master_composite, master_force to the slave; slave_composite to the master
+  ASSERT_EQ(b.sites.size(), 2u);
+  double a_need = 0;
+  for (const auto& l : b.links) {
+    EXPECT_DOUBLE_EQ(l.rate_hz, 1000.0);
+    EXPECT_NE(l.from_host, l.to_host);
+    if (l.from_host == "a") a_need += l.kbit_s();
+  }
+  EXPECT_EQ(b.sites[0].host, "a");
+  EXPECT_DOUBLE_EQ(b.sites[0].need_kbit_s, a_need);
+  EXPECT_DOUBLE_EQ(b.sites[0].uplink_kbit_s, 10000.0);
+  EXPECT_FALSE(b.sites[0].over());
+
+  std::vector<std::string> sets;
+  for (const char* n : {"operator", "master", "slave"}) {
+    sets.push_back(std::string("nodes.") + n + ".network.wan.send_rate_hz=100");
+    sets.push_back(std::string("nodes.") + n + ".network.wan.uplink_kbit_s=300");
+  }
+  auto slow = runtime::load_trial(f, sets);
+  const auto bs = runtime::link_budget(*slow);
+  EXPECT_NEAR(bs.sites[0].need_kbit_s, a_need / 10, 1e-9);
+  EXPECT_TRUE(bs.sites[0].over());    // site a: two streams at 100 Hz, about 450 kbit/s
+  EXPECT_FALSE(bs.sites[1].over());   // site b: one, about 230 kbit/s
+
+  transport::NetworkSettings lan;
+  transport::NetworkSettings wan;
+  wan.profile = transport::NetworkProfile::Wan;
+  const auto small = runtime::wire_size(transport::StreamKind::Composite, "slave", 1, 0, lan);
+  const auto big = runtime::wire_size(transport::StreamKind::Composite, "slave", 16, 32, lan);
+  EXPECT_GE(big.payload - small.payload, 47u * 8u);  // 47 more doubles, CDR aligns them to 8
+  EXPECT_LE(big.payload - small.payload, 47u * 8u + 8u);
+  EXPECT_GT(runtime::wire_size(transport::StreamKind::Composite, "slave", 1, 0, wan).total(), small.total());
+  EXPECT_EQ(runtime::wire_size(transport::StreamKind::Force, "slave", 1, 0, lan).payload % 4, 0u);
 }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <mutex>
@@ -13,6 +14,7 @@
 #include <thread>
 #include <utility>
 
+#include "transport/clock.hpp"
 #include "transport/dds/dds_limits.hpp"
 #include "transport/text_checks.hpp"
 
@@ -143,8 +145,12 @@ std::string bounded_text(const std::string& s, std::size_t max_bytes) {
 // Publisher.
 
 DdsPublisher::DdsPublisher(std::shared_ptr<Participant> participant, std::shared_ptr<SenderThread> sender,
-                           const TopicSpec& spec)
-    : spec_(spec), participant_(std::move(participant)), sender_(std::move(sender)), ring_(spec.queue_capacity) {
+                           const TopicSpec& spec, std::int64_t send_interval_ns)
+    : spec_(spec),
+      participant_(std::move(participant)),
+      sender_(std::move(sender)),
+      ring_(spec.queue_capacity),
+      send_interval_ns_(send_interval_ns) {
   check_spec(spec_);
   if (spec_.node.empty()) throw std::invalid_argument("dds: a publisher of '" + spec_.topic + "' names no writer node");
   writer_ = participant_->create_writer(stream_topic(spec_.topic, spec_.node), spec_.kind, spec_.node);
@@ -169,11 +175,28 @@ bool DdsPublisher::publish(const Sample& s) noexcept {
 bool DdsPublisher::drain() noexcept {
   Sample s;
   bool any = false;
+  if (send_interval_ns_ <= 0) {
+    while (ring_.pop(s)) {
+      (writer_->write(s) ? written_ : write_errors_).fetch_add(1, std::memory_order_relaxed);
+      any = true;
+    }
+    return any;
+  }
+  // A send interval: keep the newest sample, write it once the interval since the last write
+  // has passed (a later drain does, at the latest when the next sample is published); the ones
+  // it replaced are skipped. A write blocked by a full uplink therefore queues no backlog here.
   while (ring_.pop(s)) {
-    (writer_->write(s) ? written_ : write_errors_).fetch_add(1, std::memory_order_relaxed);
+    if (has_pending_) skipped_.fetch_add(1, std::memory_order_relaxed);
+    pending_ = s;
+    has_pending_ = true;
     any = true;
   }
-  return any;
+  const std::int64_t now = monotonic_ns();
+  if (!has_pending_ || now - last_write_ns_ < send_interval_ns_) return any;
+  (writer_->write(pending_) ? written_ : write_errors_).fetch_add(1, std::memory_order_relaxed);
+  has_pending_ = false;
+  last_write_ns_ = now;
+  return true;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -400,7 +423,13 @@ DdsTransport::DdsTransport(std::shared_ptr<Participant> participant)
 DdsTransport::~DdsTransport() = default;
 
 std::unique_ptr<DdsPublisher> DdsTransport::open_publisher(const TopicSpec& spec) {
-  return std::make_unique<DdsPublisher>(participant_, sender_, spec);
+  return std::make_unique<DdsPublisher>(participant_, sender_, spec, send_interval_ns_);
+}
+
+void DdsTransport::set_stream_send_rate(double rate_hz) {
+  if (!(rate_hz >= 0) || !std::isfinite(rate_hz))
+    throw std::invalid_argument("dds: stream send rate " + std::to_string(rate_hz) + " Hz is not a rate");
+  send_interval_ns_ = rate_hz == 0 ? 0 : static_cast<std::int64_t>(std::llround(1e9 / rate_hz));
 }
 std::unique_ptr<DdsSubscriber> DdsTransport::open_subscriber(const TopicSpec& spec) {
   return std::make_unique<DdsSubscriber>(participant_, spec);

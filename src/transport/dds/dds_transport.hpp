@@ -53,7 +53,10 @@ class Drainable {
 /// Real-time side of an outgoing stream over DDS.
 class DdsPublisher final : public Publisher, private Drainable {
  public:
-  DdsPublisher(std::shared_ptr<Participant> participant, std::shared_ptr<SenderThread> sender, const TopicSpec& spec);
+  /// `send_interval_ns` > 0: the sender writes at most one sample per interval, the newest
+  /// (state: the latest wins); the others are counted as skipped(), never written.
+  DdsPublisher(std::shared_ptr<Participant> participant, std::shared_ptr<SenderThread> sender, const TopicSpec& spec,
+               std::int64_t send_interval_ns = 0);
   ~DdsPublisher() override;
   DdsPublisher(const DdsPublisher&) = delete;
   DdsPublisher& operator=(const DdsPublisher&) = delete;
@@ -66,6 +69,7 @@ class DdsPublisher final : public Publisher, private Drainable {
   std::uint64_t rejected() const noexcept { return rejected_.load(std::memory_order_relaxed); }
   std::uint64_t written() const noexcept { return written_.load(std::memory_order_relaxed); }  ///< writes that succeeded
   std::uint64_t write_errors() const noexcept override { return write_errors_.load(std::memory_order_relaxed); }
+  std::uint64_t skipped() const noexcept override { return skipped_.load(std::memory_order_relaxed); }
   int matched() const { return writer_->matched(); }  ///< readers matched (off the loop)
   std::vector<MatchedEndpoint> matched_endpoints() const { return writer_->matched_endpoints(); }
   const TopicSpec& spec() const noexcept { return spec_; }
@@ -83,6 +87,13 @@ class DdsPublisher final : public Publisher, private Drainable {
   std::atomic<std::uint64_t> rejected_{0};             // loop side
   alignas(64) std::atomic<std::uint64_t> written_{0};  // sender side
   std::atomic<std::uint64_t> write_errors_{0};         // sender side
+  std::atomic<std::uint64_t> skipped_{0};              // sender side (send interval)
+  // The send interval (sender side only): the newest sample not yet written, and when the
+  // last one was.
+  std::int64_t send_interval_ns_ = 0;
+  std::int64_t last_write_ns_ = 0;
+  bool has_pending_ = false;
+  Sample pending_{};
 };
 
 /// Real-time side of an incoming stream over DDS.
@@ -242,7 +253,13 @@ class DdsTransport : public Transport {
   Participant& participant() noexcept { return *participant_; }
   const Participant& participant() const noexcept { return *participant_; }
 
+  /// Streams opened later send at most `rate_hz` samples per second each, the newest
+  /// (network.wan.send_rate_hz: a thin uplink; 0: every sample). Throws std::invalid_argument
+  /// for a negative or non-finite rate.
+  void set_stream_send_rate(double rate_hz);
+
  private:
+  std::int64_t send_interval_ns_ = 0;
   std::shared_ptr<Participant> participant_;
   std::shared_ptr<SenderThread> sender_;
 };

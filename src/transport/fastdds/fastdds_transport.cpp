@@ -800,7 +800,9 @@ std::unique_ptr<dds::ControlEndpoints> FastDdsParticipant::create_control(dds::C
 // --- FastDdsTransport ------------------------------------------------------------------------
 
 FastDdsTransport::FastDdsTransport(const NetworkSettings& settings, const std::string& participant_name)
-    : FastDdsTransport(std::make_shared<fastdds_detail::FastDdsParticipant>(settings, participant_name)) {}
+    : FastDdsTransport(std::make_shared<fastdds_detail::FastDdsParticipant>(settings, participant_name)) {
+  if (settings.profile == NetworkProfile::Wan) set_stream_send_rate(settings.wan.send_rate_hz);
+}
 
 FastDdsTransport::FastDdsTransport(std::shared_ptr<fastdds_detail::FastDdsParticipant> p)
     : dds::DdsTransport(p), fastdds_(std::move(p)) {}
