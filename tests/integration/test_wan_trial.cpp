@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <thread>
 
 #include "runtime/recording.hpp"
 #include "support/dds_trial.hpp"
@@ -78,6 +79,15 @@ void print_input(const std::string& summary, const char* input) {
               input, in["received"].as<unsigned long long>(), in["rejected_stale"].as<unsigned long long>(),
               in["peer_losses"].as<unsigned long long>(), in["age_at_visibility_ms"]["p50"].as<double>(),
               in["age_at_visibility_ms"]["p99"].as<double>());
+  // The clock offset through the router (NTP-style, from the round trip with the smallest
+  // time): the namespaces share one clock, so the true offset is 0 and must lie within the
+  // estimate's uncertainty, asymmetric queues and TCP repairs notwithstanding.
+  const YAML::Node co = in["clock_offset_ms"];
+  ASSERT_TRUE(co.IsMap()) << input << ": no round trip measured";
+  std::printf("  %-18s clock offset %.4f ms +- %.4f ms (shared clock: %s)\n", input, co["estimate"].as<double>(),
+              co["uncertainty"].as<double>(), co["shared_clock"].as<bool>() ? "yes" : "no");
+  EXPECT_LE(std::abs(co["estimate"].as<double>()), co["uncertainty"].as<double>() + 0.001) << input;
+  EXPECT_TRUE(co["shared_clock"].as<bool>()) << input;
 }
 
 void print_link(const test::WanTestbed& bed) {
@@ -282,4 +292,65 @@ TEST(WanTrial, AnUplinkBelowTheBudgetIsWarnedCountedAndEndsSafe) {
   std::printf("thin: |x_s1| peak %.4g\n", peak);
   EXPECT_TRUE(std::isfinite(peak));
   EXPECT_LE(peak, 0.1);  // csc-sim's steady state is 0.0204 for 1 N
+}
+
+// The router goes away for 1.5 s in the middle of a trial (its ruleset reloaded to drop every
+// forwarded packet, then reloaded again as before, its counters starting from 0): the TCP
+// connections survive (their segments are sent again), each side sees its peer silent for
+// longer than the 0.4 s peer timeout, ramps its command to zero, and re-engages without a jump
+// once the samples come back; both launchers exit 0 and the summaries report the gap (a peer
+// loss and a re-engagement on each side). The NAT's mappings themselves survive a ruleset
+// reload (connection tracking keeps them): a router that loses them resets the connections,
+// which this test does not make.
+TEST(WanTrial, ARouterOutageIsRiddenOutAndReported) {
+  test::Leftovers guard;
+  test::TempDir dir("wan-trial-outage");
+  test::WanTestbed bed(dir.path(), {});
+  ASSERT_TRUE(bed.ok()) << "cannot build the WAN test bed (needs root, veth, nftables): " << bed.error();
+  for (char site : {'a', 'b'}) ASSERT_TRUE(bed.set_sysctl(site, "net.ipv4.tcp_thin_linear_timeouts=1")) << bed.error();
+  const test::Isolation iso(23);
+  auto sets = site_sets(bed, iso);
+  sets = test::cat(sets, {"--set", "trial.duration_s=14"});
+  pid_t pid[2];
+  for (int h : {1, 0}) {
+    const std::string site = h ? "b" : "a";
+    pid[h] = test::spawn_tagged(
+        bed.in(site[0], test::cat({exe("csc-launch"), kTrial, "--host", site, "--output", dir / site, "--no-live"}, sets)),
+        dir / (site + ".out"));
+    std::this_thread::sleep_for(500ms);
+  }
+  std::this_thread::sleep_for(7s);  // discovery and the start take ~3 s: the trial runs by now
+  const auto down = std::chrono::steady_clock::now();
+  ASSERT_TRUE(bed.set_loss(100, 100)) << bed.error();
+  std::this_thread::sleep_for(1500ms);
+  ASSERT_TRUE(bed.set_loss(0, 0)) << bed.error();
+  std::printf("router down for %.2f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - down).count());
+  int code[2];
+  for (int h = 0; h < 2; ++h) {
+    code[h] = test::wait_or_kill(pid[h], 150s);
+    std::printf("--- launcher at site %c (exit %d):\n%s\n", h ? 'b' : 'a', code[h],
+                test::text_of(dir / (h ? "b.out" : "a.out")).c_str());
+    EXPECT_EQ(code[h], 0) << "launcher at site " << (h ? 'b' : 'a');
+  }
+  guard.expect_none();
+  print_link(bed);
+  for (const auto& [file, input] : {std::pair{"b/slave.summary.yaml", "master_composite"}, {"a/master.summary.yaml", "slave_composite"}}) {
+    const YAML::Node s = YAML::LoadFile(dir / file);
+    std::printf("  %s: engagement %s, %s peer_losses %llu\n", file, YAML::Dump(s["engagement"]).c_str(), input,
+                s["inputs"][input]["peer_losses"].as<unsigned long long>());
+    EXPECT_GE(s["engagement"]["peer_losses"].as<int>(), 1) << file << ": the outage was not seen";
+    EXPECT_EQ(s["engagement"]["reengagements"].as<int>(), s["engagement"]["peer_losses"].as<int>()) << file;
+    EXPECT_EQ(s["exit_code"].as<int>(), 0) << file;
+  }
+  // Re-engaged without a jump: the slave's x_s1 never exceeds csc-sim's steady state by much
+  // and is on its way back to it by the end (the ramp takes 1 s, the delayed loop seconds
+  // more: measured 0.0175 of 0.0204 four seconds after the outage).
+  const auto dds = runtime::read_recording(dir / "b/slave.csv");
+  double peak = 0;
+  for (double t = 0.0; t <= 13.9; t += 0.005) peak = std::max(peak, std::abs(dds.at("x_s1", t)));
+  const double end = dds.at("x_s1", 13.9);
+  std::printf("outage: |x_s1| peak %.4g, at 13.9 s %.4g (csc-sim's steady state 0.0204)\n", peak, end);
+  EXPECT_LE(peak, 1.2 * 0.0204496);
+  EXPECT_NEAR(end, 0.0204496, 0.25 * 0.0204496);
 }

@@ -171,7 +171,9 @@ class WanTestbed {
     s += "  chain forwarding { type filter hook forward priority filter; policy drop;\n";
     const auto dir = [&](const std::string& iif, const char* d, int loss) {
       std::string r;
-      if (loss > 0) r += "    iifname " + iif + " numgen random mod 100 < " + std::to_string(loss) + " counter name lost_" + d + " drop\n";
+      if (loss >= 100) r += "    iifname " + iif + " counter name lost_" + d + " drop\n";  // the router is down
+      else if (loss > 0)
+        r += "    iifname " + iif + " numgen random mod 100 < " + std::to_string(loss) + " counter name lost_" + d + " drop\n";
       r += "    iifname " + iif + " ct state established,related counter name fwd_" + d + " accept\n";
       r += "    iifname " + iif + " ct status dnat counter name fwd_" + d + " accept\n";
       r += "    iifname " + iif + " counter name refused_" + d + " drop\n";
