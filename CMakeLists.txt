@@ -29,6 +29,33 @@ if(CSC_FUZZ)
   add_link_options(${CSC_SANITIZE})
 endif()
 
+# Sanitizer builds (scripts/sanitize configures build-tsan/ and build-asan/): clang, every
+# target of the tree instrumented — the libraries, the node executables the integration tests
+# spawn, the driver plugins, the tests. The vendor libraries (Fast DDS, Cyclone DDS, yaml-cpp,
+# spdlog, ...) come from Debian uninstrumented; tests/sanitizers/*.supp say what that implies.
+#   thread   ThreadSanitizer
+#   address  AddressSanitizer + UndefinedBehaviorSanitizer (a UBSan finding aborts)
+set(CSC_SANITIZER "" CACHE STRING "Instrument every target: thread (TSan) or address (ASan + UBSan); clang only")
+set_property(CACHE CSC_SANITIZER PROPERTY STRINGS "" thread address)
+if(CSC_SANITIZER)
+  if(CSC_FUZZ)
+    message(FATAL_ERROR "CSC_SANITIZER and CSC_FUZZ are separate builds (CSC_FUZZ already means ASan + UBSan)")
+  endif()
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CSC_SANITIZER=${CSC_SANITIZER} is set up for clang (configure with -DCMAKE_CXX_COMPILER=clang++ "
+      "-DCMAKE_C_COMPILER=clang; scripts/sanitize does this), got ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  if(CSC_SANITIZER STREQUAL "thread")
+    set(CSC_SANITIZE -fsanitize=thread)
+  elseif(CSC_SANITIZER STREQUAL "address")
+    set(CSC_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  else()
+    message(FATAL_ERROR "CSC_SANITIZER='${CSC_SANITIZER}': expected thread or address")
+  endif()
+  add_compile_options(${CSC_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(${CSC_SANITIZE})
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(fmt REQUIRED)

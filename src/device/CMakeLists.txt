@@ -27,7 +27,7 @@ function(csc_device_plugin name)
   # Only the two entry symbols are exported: the static libraries inside stay private, so the
   # plugin's copies never interpose on the host's.
   target_link_options(csc_device_${name} PRIVATE -Wl,--exclude-libs,ALL)
-  if(NOT CSC_FUZZ)  # sanitizer runtimes live in the executable: their symbols are undefined here
+  if(NOT CSC_FUZZ AND NOT CSC_SANITIZER)  # sanitizer runtimes live in the executable: their symbols are undefined here
     target_link_options(csc_device_${name} PRIVATE -Wl,--no-undefined)
   endif()
   target_compile_options(csc_device_${name} PRIVATE ${CSC_WARNINGS})

@@ -4,12 +4,19 @@
 // percentiles without storing samples and without allocating after construction. Values that
 // can be long (the age of a delayed sample) take wider bins, so their percentiles stay
 // resolved instead of falling into the overflow bin.
+//
+// One thread adds (the loop); another may read while it does (the status thread's latency
+// percentile): every counter is a relaxed atomic, loaded and stored, never read-modify-written
+// (plain moves on x86-64, no lock, no fence), so such a read is a defined, possibly slightly
+// stale, snapshot instead of a data race.
 #pragma once
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
+#include <type_traits>
 
 namespace csc::runtime {
 
@@ -20,71 +27,88 @@ class DurationHistogram {
 
   /// `bin_ns` ≥ 1: the histogram resolves values up to kBins × bin_ns.
   explicit DurationHistogram(std::int64_t bin_ns = kBinNs)
-      : bins_(std::make_unique<std::uint32_t[]>(kBins + 1)), bin_ns_(bin_ns < 1 ? 1 : bin_ns) {}
+      : bins_(std::make_unique<Counter[]>(kBins + 1)), bin_ns_(bin_ns < 1 ? 1 : bin_ns) {}
   /// Copies allocate: not for the loop (statistics are copied out after it stops).
   DurationHistogram(const DurationHistogram& o) : DurationHistogram() { *this = o; }
   DurationHistogram& operator=(const DurationHistogram& o) {
     if (this != &o) {
-      std::copy(o.bins_.get(), o.bins_.get() + kBins + 1, bins_.get());
+      for (std::size_t b = 0; b <= kBins; ++b) set(bins_[b], get(o.bins_[b]));
       bin_ns_ = o.bin_ns_;
-      count_ = o.count_;
-      sum_ = o.sum_;
-      max_ = o.max_;
+      set(count_, get(o.count_));
+      set(sum_, get(o.sum_));
+      set(max_, get(o.max_));
     }
     return *this;
   }
 
-  /// Adds one value (negative values count as 0). Real-time safe.
+  /// Adds one value (negative values count as 0). Real-time safe; one adding thread at a time.
   void add(std::int64_t ns) noexcept {
     if (ns < 0) ns = 0;
     const std::size_t b = static_cast<std::size_t>(ns / bin_ns_);
-    ++bins_[b < kBins ? b : kBins];
-    ++count_;
-    sum_ += static_cast<double>(ns);
-    if (ns > max_) max_ = ns;
+    Counter& bin = bins_[b < kBins ? b : kBins];
+    set(bin, get(bin) + 1);
+    set(count_, get(count_) + 1);
+    set(sum_, get(sum_) + static_cast<double>(ns));
+    if (ns > get(max_)) set(max_, ns);
   }
-  std::uint64_t count() const noexcept { return count_; }
-  std::int64_t max_ns() const noexcept { return max_; }
-  double mean_ns() const noexcept { return count_ ? sum_ / static_cast<double>(count_) : 0.0; }
+  std::uint64_t count() const noexcept { return get(count_); }
+  std::int64_t max_ns() const noexcept { return get(max_); }
+  double mean_ns() const noexcept {
+    const std::uint64_t n = get(count_);
+    return n ? get(sum_) / static_cast<double>(n) : 0.0;
+  }
   /// Value below which a fraction `q` of the samples lie (upper edge of the bin), ns.
   std::int64_t quantile_ns(double q) const noexcept {
-    if (count_ == 0) return 0;
-    const auto target = static_cast<std::uint64_t>(q * static_cast<double>(count_ - 1)) + 1;
+    const std::uint64_t n = get(count_);
+    const std::int64_t max = get(max_);
+    if (n == 0) return 0;
+    const auto target = static_cast<std::uint64_t>(q * static_cast<double>(n - 1)) + 1;
     std::uint64_t acc = 0;
     for (std::size_t b = 0; b <= kBins; ++b) {
-      acc += bins_[b];
-      if (acc >= target) return b == kBins ? max_ : std::min<std::int64_t>(static_cast<std::int64_t>(b + 1) * bin_ns_, max_);
+      acc += get(bins_[b]);
+      if (acc >= target) return b == kBins ? max : std::min<std::int64_t>(static_cast<std::int64_t>(b + 1) * bin_ns_, max);
     }
-    return max_;
+    return max;
   }
   /// Number of values strictly above `ns`.
   std::uint64_t count_above(std::int64_t ns) const noexcept {
     std::uint64_t acc = 0;
-    for (std::size_t b = static_cast<std::size_t>(std::max<std::int64_t>(ns, 0) / bin_ns_) + 1; b <= kBins; ++b) acc += bins_[b];
+    for (std::size_t b = static_cast<std::size_t>(std::max<std::int64_t>(ns, 0) / bin_ns_) + 1; b <= kBins; ++b)
+      acc += get(bins_[b]);
     return acc;
   }
   /// Width of one bin, ns.
   std::int64_t bin_ns() const noexcept { return bin_ns_; }
   /// Adds every value of `o` (same bin width; not real-time: loops over the bins).
   void merge(const DurationHistogram& o) noexcept {
-    for (std::size_t b = 0; b <= kBins; ++b) bins_[b] += o.bins_[b];
-    count_ += o.count_;
-    sum_ += o.sum_;
-    if (o.max_ > max_) max_ = o.max_;
+    for (std::size_t b = 0; b <= kBins; ++b) set(bins_[b], get(bins_[b]) + get(o.bins_[b]));
+    set(count_, get(count_) + get(o.count_));
+    set(sum_, get(sum_) + get(o.sum_));
+    if (get(o.max_) > get(max_)) set(max_, get(o.max_));
   }
   void reset() noexcept {
-    std::fill(bins_.get(), bins_.get() + kBins + 1, 0u);
-    count_ = 0;
-    sum_ = 0;
-    max_ = 0;
+    for (std::size_t b = 0; b <= kBins; ++b) set(bins_[b], 0u);
+    set(count_, 0);
+    set(sum_, 0.0);
+    set(max_, 0);
   }
 
  private:
-  std::unique_ptr<std::uint32_t[]> bins_;
+  using Counter = std::atomic<std::uint32_t>;
+  template <typename T>
+  static T get(const std::atomic<T>& a) noexcept {
+    return a.load(std::memory_order_relaxed);
+  }
+  template <typename T>
+  static void set(std::atomic<T>& a, std::type_identity_t<T> v) noexcept {
+    a.store(v, std::memory_order_relaxed);
+  }
+
+  std::unique_ptr<Counter[]> bins_;  // value-initialised: zero
   std::int64_t bin_ns_ = kBinNs;
-  std::uint64_t count_ = 0;
-  double sum_ = 0;
-  std::int64_t max_ = 0;
+  std::atomic<std::uint64_t> count_{0};
+  std::atomic<double> sum_{0};
+  std::atomic<std::int64_t> max_{0};
 };
 
 }  // namespace csc::runtime

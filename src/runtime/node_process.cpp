@@ -231,7 +231,7 @@ std::string reengaged_message(const NodeRuntime& rt, const Trial& trial) {
   char b[256];
   std::snprintf(b, sizeof b, "re-engaged: '%s' from %s is back (restarts seen: %llu); command ramped in over %.0f ms",
                 in.name.c_str(), in.peer.c_str(),
-                static_cast<unsigned long long>(rt.input_counters(i < 0 ? 0 : i).delay.restarts),
+                static_cast<unsigned long long>(rt.reengaged_restarts()),
                 msec(trial.safety.reengage_ramp_ns));
   return b + engagement_counts(rt);
 }
@@ -484,7 +484,7 @@ int run_on_transport(Trial* trial, TrialNode* node, transport::Transport* transp
         st.ticks = rt.ticks();
         st.overruns = overruns_live.load(std::memory_order_relaxed);
         st.rate_hz = st.trial_time_s > 0.5 ? static_cast<double>(st.ticks) / st.trial_time_s : 0.0;
-        st.position.assign(1, rt.device_state().position[0]);
+        st.position.assign(1, rt.status_position());
         std::int64_t lat = 0;
         for (std::size_t i = 0; i < node->spec.inputs.size(); ++i)
           lat = std::max(lat, rt.latency(static_cast<int>(i)).quantile_ns(0.5));

@@ -103,6 +103,7 @@ void NodeRuntime::reset_inputs(std::int64_t t0_ns) {
   lost_input_.store(-1);
   peer_losses_.store(0);
   reengagements_.store(0);
+  reengaged_restarts_.store(0);
   device_zeroed_ = false;
   hold_command_.fill(0.0);
   fault_gain_ = 1.0;
@@ -316,6 +317,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   }
 
   device_.read(now_ns, state_);
+  status_position_.store(state_.position[0], std::memory_order_relaxed);
   if (spec_.motion_limits.active() && fault_.load(std::memory_order_relaxed) == Fault::None) {
     const MotionLimits& ml = spec_.motion_limits;
     for (int j = 0; j < device_.info().dof; ++j) {
@@ -367,6 +369,9 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   // node passed through its safe state) and every watched stream is back and steady.
   if (fault_.load(std::memory_order_relaxed) == Fault::PeerLost && spec_.safety.reengage &&
       now_ns - fault_t_ns_ >= spec_.safety.ramp_down_ns && watched_inputs_steady(now_ns)) {
+    const int lost = lost_input_.load(std::memory_order_relaxed);
+    reengaged_restarts_.store(lost >= 0 ? inputs_[static_cast<std::size_t>(lost)].line->counters().restarts : 0,
+                              std::memory_order_relaxed);
     fault_input_.store(-1, std::memory_order_release);
     fault_.store(Fault::None, std::memory_order_release);
     reengagements_.fetch_add(1, std::memory_order_relaxed);

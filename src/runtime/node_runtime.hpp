@@ -239,6 +239,9 @@ class NodeRuntime {
   std::uint64_t peer_losses() const noexcept { return peer_losses_.load(std::memory_order_relaxed); }
   /// Times the node left Fault::PeerLost because its peers came back (ramp-in started).
   std::uint64_t reengagements() const noexcept { return reengagements_.load(std::memory_order_relaxed); }
+  /// Restarts the re-engaged input had seen at the last re-engagement (any thread: the status
+  /// message; input_counters() is the loop's, or for after it stopped).
+  std::uint64_t reengaged_restarts() const noexcept { return reengaged_restarts_.load(std::memory_order_relaxed); }
   /// Ticks late by more than half the peer timeout (the node's own stall): each restarted the
   /// peer watchdogs instead of declaring the peers lost.
   std::uint64_t own_stalls() const noexcept { return own_stalls_; }
@@ -278,8 +281,10 @@ class NodeRuntime {
   const DurationHistogram& rtt(int i) const noexcept { return inputs_[static_cast<std::size_t>(i)].rtt; }
   /// Clock offset of this node from input i's sender (read after the loop stopped).
   ClockOffset clock_offset(int i) const noexcept { return inputs_[static_cast<std::size_t>(i)].offset; }
-  /// Latest device state (written by the loop; read racily for status).
+  /// Latest device state (the loop thread's, or read after the loop stopped).
   const device::DeviceState& device_state() const noexcept { return state_; }
+  /// Joint 1's position as of the last tick, for the status thread (any thread).
+  double status_position() const noexcept { return status_position_.load(std::memory_order_relaxed); }
   device::Device& device() noexcept { return device_; }
 
  private:
@@ -335,6 +340,7 @@ class NodeRuntime {
   bool lossless_ = false;
   control::LawStep step_{};
   device::DeviceState state_{};
+  std::atomic<double> status_position_{0.0};  // state_.position[0], published by the loop
   std::int64_t t0_ns_ = 0;
   std::atomic<std::uint64_t> ticks_{0};
   std::atomic<Fault> fault_{Fault::None};
@@ -346,7 +352,7 @@ class NodeRuntime {
   Engage engage_ = Engage::Engaged;
   bool joined_ = false;
   std::atomic<int> lost_input_{-1};
-  std::atomic<std::uint64_t> peer_losses_{0}, reengagements_{0};
+  std::atomic<std::uint64_t> peer_losses_{0}, reengagements_{0}, reengaged_restarts_{0};
   std::array<double, device::kMaxJoints> hold_command_{};  ///< last applied command (clamped, scaled)
   double gain_ = 1.0;
   std::uint64_t nonfinite_commands_ = 0;

@@ -48,12 +48,16 @@ typedef HDCallbackCode (*HDSchedulerCallback)(void*);
 #define HD_COMM_ERROR 0x0201
 #define HD_ILLEGAL_END 0x0205
 
+/* The error stack is the library's, shared by its threads: the driver checks it after its
+ * set-up calls (its own thread) and after every frame (the scheduler thread), so it is locked
+ * as a thread-safe library would. */
 static HDErrorInfo g_error;
+static pthread_mutex_t g_error_mu = PTHREAD_MUTEX_INITIALIZER;
 static HDulong g_rate = 1000;
 static HDSchedulerCallback g_cb;
 static void* g_cb_data;
 static pthread_t g_thread;
-static volatile int g_running;
+static _Atomic int g_running; /* written by hdStart/StopScheduler, read by the scheduler thread */
 static unsigned long g_frame; /* index of the frame in progress, from 1 */
 static int g_in_frame;
 static double g_force[3];
@@ -61,8 +65,10 @@ static int g_force_set;
 
 
 static void set_error(HDerror code, int internal) {
+  pthread_mutex_lock(&g_error_mu);
   g_error.errorCode = code;
   g_error.internalErrorCode = internal;
+  pthread_mutex_unlock(&g_error_mu);
 }
 
 EXPORT HHD hdInitDevice(const char* name) {
@@ -77,8 +83,10 @@ EXPORT HHD hdInitDevice(const char* name) {
 EXPORT void hdMakeCurrentDevice(HHD h) { record("hdMakeCurrentDevice %u", h); }
 EXPORT void hdDisableDevice(HHD h) { record("hdDisableDevice %u", h); }
 EXPORT HDErrorInfo hdGetError(void) {
+  pthread_mutex_lock(&g_error_mu);
   HDErrorInfo e = g_error; /* the oldest error, then the stack is empty */
   memset(&g_error, 0, sizeof g_error);
+  pthread_mutex_unlock(&g_error_mu);
   return e;
 }
 EXPORT const char* hdGetErrorString(HDerror code) {

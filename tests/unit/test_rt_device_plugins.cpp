@@ -695,7 +695,10 @@ TEST(VendorDrivers, TheTouchsFailuresAreClear) {
 // (refused at load, naming the key), unless the user's environment trusts its directory.
 TEST(VendorDrivers, AVendorLibraryPathOutsideTheDriverDirectoriesIsRefusedAtLoad) {
   const PluginPath path;
-  for (const auto& [yaml, role] : {std::pair{touch_yaml(), "operator"}, std::pair{qube_yaml(), "slave"}}) {
+  for (const auto& [yaml_text, role_name] : {std::pair{touch_yaml(), "operator"}, std::pair{qube_yaml(), "slave"}}) {
+    // Plain variables: clang 14 cannot capture structured bindings in a lambda (C++20 P1091).
+    const auto& yaml = yaml_text;
+    const char* role = role_name;
     SCOPED_TRACE(role);
     auto e = expect_config_error([&] { make_device(yaml, {role, kMs, nullptr}); });
     EXPECT_EQ(e.key(), "device.library");

@@ -21,7 +21,6 @@ namespace csc::control {
 namespace {
 
 constexpr int kJoints = 2;  // two-link arms (Eq 8.1-8.4)
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 using config::g17;
 

@@ -10,3 +10,11 @@ target_link_libraries(csc_transport_fastdds PUBLIC csc_transport csc_msgs_fastdd
 target_include_directories(csc_transport_fastdds SYSTEM PRIVATE
   $<TARGET_PROPERTY:csc_msgs_fastdds,INTERFACE_INCLUDE_DIRECTORIES>)
 target_compile_options(csc_transport_fastdds PRIVATE ${CSC_WARNINGS})
+# ThreadSanitizer builds: libfastrtps locks through pthread_mutex_clocklock, which clang 14's
+# TSan does not intercept; every executable using this backend gets a definition that TSan sees
+# (tests/sanitizers/tsan_clocklock.c says why).
+if(CSC_SANITIZER STREQUAL "thread")
+  add_library(csc_tsan_clocklock OBJECT ${PROJECT_SOURCE_DIR}/tests/sanitizers/tsan_clocklock.c)
+  target_link_libraries(csc_transport_fastdds INTERFACE $<TARGET_OBJECTS:csc_tsan_clocklock>)
+  add_dependencies(csc_transport_fastdds csc_tsan_clocklock)
+endif()
