@@ -37,9 +37,12 @@ endif()
 #   address  AddressSanitizer + UndefinedBehaviorSanitizer (a UBSan finding aborts)
 set(CSC_SANITIZER "" CACHE STRING "Instrument every target: thread (TSan) or address (ASan + UBSan); clang only")
 set_property(CACHE CSC_SANITIZER PROPERTY STRINGS "" thread address)
+# CSC_SANITIZER=address with CSC_FUZZ=ON is one build for both (the same ASan + UBSan flags, the
+# coverage instrumentation costing the tests little): scripts/sanitize's build-asan/ runs the
+# unit tests and the fuzz targets from the same instrumented libraries.
 if(CSC_SANITIZER)
-  if(CSC_FUZZ)
-    message(FATAL_ERROR "CSC_SANITIZER and CSC_FUZZ are separate builds (CSC_FUZZ already means ASan + UBSan)")
+  if(CSC_FUZZ AND NOT CSC_SANITIZER STREQUAL "address")
+    message(FATAL_ERROR "CSC_FUZZ=ON means ASan + UBSan: it combines with CSC_SANITIZER=address only")
   endif()
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
     message(FATAL_ERROR "CSC_SANITIZER=${CSC_SANITIZER} is set up for clang (configure with -DCMAKE_CXX_COMPILER=clang++ "
@@ -52,8 +55,10 @@ if(CSC_SANITIZER)
   else()
     message(FATAL_ERROR "CSC_SANITIZER='${CSC_SANITIZER}': expected thread or address")
   endif()
-  add_compile_options(${CSC_SANITIZE} -fno-omit-frame-pointer)
-  add_link_options(${CSC_SANITIZE})
+  if(NOT CSC_FUZZ)  # CSC_FUZZ added these already
+    add_compile_options(${CSC_SANITIZE} -fno-omit-frame-pointer)
+    add_link_options(${CSC_SANITIZE})
+  endif()
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

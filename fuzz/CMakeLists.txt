@@ -19,6 +19,10 @@ target_link_libraries(csc_fuzz_node PUBLIC csc_transport csc_config Threads::Thr
 # The trial-file loader and --set overrides.
 csc_fuzz_target(fuzz_trial_loader csc_runtime)
 
+# Text from the network (transport/text_checks), the DDS core's cut of outgoing text to the wire's
+# bounds, the network settings' address checks.
+csc_fuzz_target(fuzz_text_checks csc_transport)
+
 # A received stream sample, Fast DDS: generated type support, backend decode, NodeRuntime.
 csc_fuzz_target(fuzz_sample_fastdds csc_fuzz_node csc_msgs_fastdds fastrtps fastcdr)
 target_include_directories(fuzz_sample_fastdds SYSTEM PRIVATE

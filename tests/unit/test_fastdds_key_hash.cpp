@@ -62,6 +62,14 @@ TEST(FastDdsKeyHash, CompositeKeysHashTheSameUnderConcurrentUse) {
   EXPECT_EQ(bad, 0u) << "of " << 2 * kHashes << " concurrent key hashes";
 
   // For the record (not asserted: a race need not show in a given run): the generated type.
+  // It races on purpose (two threads in one member buffer), so a ThreadSanitizer build, which
+  // would rightly report it, leaves it out.
+#if defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+  std::printf("generated CompositeSamplePubSubType: not hashed concurrently under ThreadSanitizer (it races on purpose)\n");
+  return;
+#endif
+#endif
   csc::msg::CompositeSamplePubSubType raw;
   const auto raw_bad = concurrent_mismatches(raw, keyed<csc::msg::CompositeSample>("master1"),
                                              keyed<csc::msg::CompositeSample>("slave1_is_a_longer_name"), kHashes);
