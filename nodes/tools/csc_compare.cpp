@@ -67,6 +67,8 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "simulated time of both runs, s (default: the CSC trial's duration_s)")
       ->check(CLI::Range(0.0, 1e6));
   app.add_flag("!--no-plot", plot, "do not write compare.png (scripts/plot_compare)");
+  bool report = true;
+  app.add_flag("!--no-report", report, "do not write report.html beside each run's recordings");
   app.set_version_flag("--version", std::string("csc-teleop ") + kVersion);
   try {
     app.parse(argc, argv);
@@ -129,12 +131,19 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "warning: %s (%s): %s\n", r.label.c_str(), r.trial->id.c_str(), w.c_str());
       r.dir = output + "/" + r.label;
       std::filesystem::remove_all(r.dir);
-      const auto res = runtime::simulate(*r.trial, {r.dir, duration, 0});
+      // The recordings are written; the errors come from the same rows kept in memory.
+      runtime::SimOptions so(r.dir, duration);
+      const runtime::ErrorColumns cols;
+      so.capture = {cols.x_master, cols.f_master, cols.x_slave, cols.f_env};
+      const auto res = runtime::simulate(*r.trial, so);
       r.faults = res.faults;
       for (const auto& f : res.faults) std::fprintf(stderr, "warning: %s run ended in the safe state: %s\n", r.label.c_str(), f.c_str());
-      const runtime::Recording master = runtime::read_recording(r.dir + "/master.csv");
-      const runtime::Recording slave = runtime::read_recording(r.dir + "/slave.csv");
-      r.errors = runtime::tracking_errors(master, slave);
+      auto captured = [&](const std::string& node) -> const runtime::Recording& {
+        for (const auto& c : res.captured)
+          if (c.path == node) return c;
+        throw std::runtime_error("no node " + node);
+      };
+      r.errors = runtime::tracking_errors(captured("master"), captured("slave"));
       r.itae = runtime::itae_parts(r.errors);
     }
 
@@ -193,6 +202,14 @@ int main(int argc, char** argv) {
       std::printf("baseline / csc = %.4g (%s has the lower ITAE)\n", runs[1].itae.total() / runs[0].itae.total(),
                   runs[0].itae.total() <= runs[1].itae.total() ? "csc" : "baseline");
     std::printf("wrote %s/compare.csv, %s/compare.yaml\n", output.c_str(), output.c_str());
+    if (report)
+      for (const auto& r : runs)
+        csc::cli::write_report(*r.trial, r.dir, "csc-compare",
+                               {{"run", r.label},
+                                {"criterion", "ITAE = integral of t (|x_m1 - x_s1| + |F_m - F_e|) dt (Eq 6.51/9.30)"},
+                                {"itae_position", r.itae.position},
+                                {"itae_force", r.itae.force},
+                                {"itae", r.itae.total()}});
     std::fflush(stdout);
     if (plot) {
       char legend[2][200];

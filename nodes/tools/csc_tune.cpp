@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "cli_common.hpp"
+#include "runtime/offline_sim.hpp"
 #include "runtime/tune_files.hpp"
 #include "runtime/tuning.hpp"
 
@@ -33,6 +34,28 @@ std::string values_text(const csc::runtime::TuneResult& r, const std::vector<dou
 
 }  // namespace
 
+// The tuned trial run once, its recordings and report.html in <tuned>_run/ beside the tuned file:
+// what the tuned gains do, for whoever reads the result.
+void report_tuned_run(const std::string& tuned_path, const csc::runtime::TuneResult& res) {
+  using namespace csc;
+  try {
+    auto tuned = runtime::load_trial(tuned_path, {});
+    const std::filesystem::path p(tuned_path);
+    const std::string dir = (p.parent_path() / (p.stem().string() + "_run")).string();
+    std::filesystem::remove_all(dir);
+    runtime::simulate(*tuned, {dir, -1, 0});
+    cli::write_report(*tuned, dir, "csc-tune",
+                      {{"tuned_trial", tuned_path},
+                       {"algorithm", res.algorithm},
+                       {"evaluations", res.evaluations},
+                       {"stop_reason", res.stop_reason},
+                       {"itae_before", res.before.objective},
+                       {"itae_tuned", res.best.objective}});
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "warning: the tuned trial's report was not written: %s\n", e.what());
+  }
+}
+
 int main(int argc, char** argv) {
   using namespace csc;
   CLI::App app{"csc-tune: tune an architecture on a scenario by minimising the ITAE (thesis Eq 6.51/9.30) with NLopt"};
@@ -53,6 +76,8 @@ int main(int argc, char** argv) {
   app.add_option("--algorithm", algorithm, "NLopt algorithm: sbplx (default), cobyla (local), crs2, isres (global, seeded)");
   app.add_option("--max-evals", opt.max_evals, "simulations the optimizer may run (default 100)")->check(CLI::Range(1, 1000000));
   app.add_option("--seed", opt.seed, "random seed of the global algorithms (default 1)");
+  app.add_option("--jobs", opt.jobs, "candidates simulated at once (default 0: one per core; the result is the same)")
+      ->check(CLI::Range(0, 1024));
   app.add_option("--population", opt.population, "population of crs2/isres (default: NLopt's)")->check(CLI::Range(0, 100000));
   app.add_option("--initial-step", opt.initial_step, "first step of the local algorithms, as a fraction of each range (default 0.1)")
       ->check(CLI::Range(1e-9, 1.0));
@@ -61,6 +86,8 @@ int main(int argc, char** argv) {
   app.add_option("--output", output, "tuned trial file (default: <output.dir>/tuned.yaml)");
   app.add_option("--report", report, "report file (default: the tuned file's name with .report.yaml)");
   app.add_flag("--quiet", quiet, "no line per evaluation");
+  bool with_report = true;
+  app.add_flag("!--no-report", with_report, "do not run the tuned trial once for its report.html");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -82,6 +109,7 @@ int main(int argc, char** argv) {
     report = (p.parent_path() / (p.stem().string() + ".report.yaml")).string();
   }
   trial.reset();
+  runtime::keep_freed_memory();
 
   runtime::TuneResult res;
   if (!quiet)
@@ -105,18 +133,18 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "error: %s: %s\n", args.trial.c_str(), e.what());
     return runtime::kExitInternal;
   }
-  std::string report_yaml;
   try {
-    write_file(output, runtime::tuned_trial_yaml(res));
-    report_yaml = runtime::tune_report_yaml(res, opt);
-    write_file(report, report_yaml);
+    write_file(output, res.tuned_yaml);  // runtime::tuned_trial_yaml / tune_report_yaml
+    write_file(report, res.report_yaml);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return runtime::kExitInternal;
   }
-  std::printf("%s", report_yaml.c_str());
+  std::printf("%s", res.report_yaml.c_str());
   std::printf("start: %s\ntuned: %s\n", values_text(res, res.before.values).c_str(), values_text(res, res.best.values).c_str());
   std::printf("ITAE %.6g -> %.6g in %d evaluations (%s; %s)\nwrote %s and %s\n", res.before.objective, res.best.objective,
               res.evaluations, res.algorithm.c_str(), res.stop_reason.c_str(), output.c_str(), report.c_str());
+  std::fflush(stdout);
+  if (with_report) report_tuned_run(output, res);
   return 0;
 }

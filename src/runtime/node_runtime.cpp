@@ -24,7 +24,7 @@ const char* to_string(Fault f) noexcept {
 }
 
 NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw& law, transport::Transport& transport)
-    : spec_(std::move(spec)), device_(device), law_(&law) {
+    : spec_(std::move(spec)), device_(device), info_(device.info()), law_(&law) {
   if (spec_.inputs.size() > control::kMaxPorts || spec_.outputs.size() > control::kMaxPorts)
     throw std::invalid_argument("node " + spec_.name + ": too many ports");
   law_columns_ = static_cast<int>(law_->record_columns().size());
@@ -66,16 +66,20 @@ NodeRuntime::NodeRuntime(NodeSpec spec, device::Device& device, control::NodeLaw
 }
 
 std::vector<std::string> NodeRuntime::record_columns() const {
+  return record_columns(spec_, device_.info().dof, *law_);
+}
+
+std::vector<std::string> NodeRuntime::record_columns(const NodeSpec& spec, int dof, const control::NodeLaw& law) {
   std::vector<std::string> c{"t_s", "period_error_us", "compute_us", "safety_gain"};
   // The command written to the device (after the safety layer), per joint: what the law's
   // own column would be without ramps, scaling and limits.
-  for (int j = 0; j < device_.info().dof; ++j) c.push_back("command_" + std::to_string(j + 1));
-  for (const auto& in : inputs_) {
-    c.push_back(in.spec.name + "_delay_ms");
-    c.push_back(in.spec.name + "_latency_ms");
-    c.push_back(in.spec.name + "_rtt_ms");
+  for (int j = 0; j < dof; ++j) c.push_back("command_" + std::to_string(j + 1));
+  for (const auto& in : spec.inputs) {
+    c.push_back(in.name + "_delay_ms");
+    c.push_back(in.name + "_latency_ms");
+    c.push_back(in.name + "_rtt_ms");
   }
-  for (const auto& l : law_->record_columns()) c.push_back(l);
+  for (const auto& l : law.record_columns()) c.push_back(l);
   return c;
 }
 
@@ -130,6 +134,7 @@ bool NodeRuntime::schedule_redesign(std::unique_ptr<control::NodeLaw> law, std::
 
 void NodeRuntime::start(std::int64_t t0_ns) {
   reset_inputs(t0_ns);
+  record_phase_ = 0;
   watch_from_ns_ = t0_ns;
   engage_ = Engage::Engaged;
   joined_ = false;
@@ -139,6 +144,7 @@ void NodeRuntime::start(std::int64_t t0_ns) {
 
 void NodeRuntime::join(std::int64_t t0_ns, std::int64_t now_ns) {
   reset_inputs(t0_ns);
+  record_phase_ = 0;
   // The peers have been running since t0: silence counts from now, not from t0, and the
   // device (at rest, just switched on) starts now; a simulated plant would otherwise have to
   // integrate the whole elapsed trial in its first read.
@@ -157,7 +163,7 @@ void NodeRuntime::flush_inputs() noexcept {
 }
 
 void NodeRuntime::drain(Input& in, std::int64_t now_ns) noexcept {
-  transport::Sample s;
+  transport::Sample& s = scratch_;  // a member: a local Sample would be zeroed (328 bytes) per call
   while (in.sub->pop(s)) {
     ++in.counters.received;
     // The same checks the received-sample fuzz target runs (runtime/sample_acceptance.hpp).
@@ -237,7 +243,7 @@ bool NodeRuntime::watched_inputs_steady(std::int64_t now_ns) const noexcept {
 }
 
 void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept {
-  ticks_.fetch_add(1, std::memory_order_relaxed);
+  ticks_.store(ticks_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);  // one writer: no locked add
   step_.t_s = static_cast<double>(now_ns - t0_ns_) * 1e-9;
 
   // A tick this late means the node itself did not run (its process, or the whole machine,
@@ -321,7 +327,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   status_position_.store(state_.position[0], std::memory_order_relaxed);
   if (spec_.motion_limits.active() && fault_.load(std::memory_order_relaxed) == Fault::None) {
     const MotionLimits& ml = spec_.motion_limits;
-    for (int j = 0; j < device_.info().dof; ++j) {
+    for (int j = 0; j < info_.dof; ++j) {
       const double x = state_.position[static_cast<std::size_t>(j)], v = state_.velocity[static_cast<std::size_t>(j)];
       const bool fast = ml.velocity > 0 && std::abs(v) > ml.velocity;
       if (fast || x < ml.position_min || x > ml.position_max) {
@@ -345,7 +351,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
   step_.device = &state_;
   law_->step(step_);
 
-  const int dof = device_.info().dof;
+  const int dof = info_.dof;
   auto& cmd = step_.command;
   bool finite = true;
   for (int j = 0; j < dof; ++j) finite = finite && std::isfinite(cmd[static_cast<std::size_t>(j)]);
@@ -357,7 +363,7 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     }
     enter_fault(Fault::NonFiniteCommand, -1);
   }
-  const auto& lim = device_.info().command_limit;
+  const auto& lim = info_.command_limit;
   if (finite) {
     // Limit first, so the held command (and any ramp of it) stays within the device limit.
     for (int j = 0; j < dof; ++j) {
@@ -455,30 +461,62 @@ void NodeRuntime::tick(std::int64_t now_ns, std::int64_t period_error_ns, std::i
     send(out, s, faults_on);
   }
 
-  if (recorder_) {
-    Recorder::Row row;
-    std::size_t c = 0;
-    row[c++] = step_.t_s;
-    row[c++] = static_cast<double>(period_error_ns) * 1e-3;
-    row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
-    row[c++] = gain_;
-    for (int j = 0; j < dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
-    for (const auto& in : inputs_) {
-      const bool have = in.line->current() != nullptr;
-      row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");
-      row[c++] = in.counters.received ? static_cast<double>(in.last_latency_ns) * 1e-6 : std::nan("");
-      row[c++] = in.rtt.count() ? static_cast<double>(in.last_rtt_ns) * 1e-6 : std::nan("");
-    }
-    for (int k = 0; k < law_columns_; ++k) row[c++] = step_.record[static_cast<std::size_t>(k)];
-    if (lossless_) {
+  // A row every record_every periods from the start (output.record_every); the monitoring
+  // stream takes every monitor_every_-th period's row (built for it when not recorded).
+  row_built_ = false;
+  const bool row_due = record_phase_ == 0;
+  if (++record_phase_ >= spec_.record_every) record_phase_ = 0;
+  const bool monitor_due = monitor_ && ++monitor_countdown_ >= monitor_every_;
+  const bool record = row_due && (recorder_ || keep_rows_);
+  if (record || monitor_due) {
+    const std::size_t columns = build_row(period_error_ns, last_compute_ns);
+    if (monitor_due) publish_monitor(columns, now_ns);
+    row_built_ = record;
+  }
+  if (record) {
+    if (recorder_ && lossless_) {
       try {
-        recorder_->push_wait(row);
+        recorder_->push_wait(row_.data());
       } catch (...) {
       }
-    } else {
-      recorder_->push(row);
+    } else if (recorder_) {
+      recorder_->push(row_.data());
     }
   }
+}
+
+std::size_t NodeRuntime::build_row(std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept {
+  double* row = row_.data();
+  std::size_t c = 0;
+  row[c++] = step_.t_s;
+  row[c++] = static_cast<double>(period_error_ns) * 1e-3;
+  row[c++] = static_cast<double>(last_compute_ns) * 1e-3;
+  row[c++] = gain_;
+  const auto& cmd = step_.command;
+  for (int j = 0; j < info_.dof; ++j) row[c++] = gain_ == 0.0 ? 0.0 : cmd[static_cast<std::size_t>(j)];
+  for (const auto& in : inputs_) {
+    const bool have = in.line->current() != nullptr;
+    row[c++] = have ? static_cast<double>(in.last_delay_ns) * 1e-6 : std::nan("");
+    row[c++] = in.counters.received ? static_cast<double>(in.last_latency_ns) * 1e-6 : std::nan("");
+    row[c++] = in.rtt.count() ? static_cast<double>(in.last_rtt_ns) * 1e-6 : std::nan("");
+  }
+  for (int k = 0; k < law_columns_; ++k) row[c++] = step_.record[static_cast<std::size_t>(k)];
+  return c;
+}
+
+void NodeRuntime::publish_monitor(std::size_t columns, std::int64_t now_ns) noexcept {
+  static_assert(Recorder::kMaxColumns <= transport::kMaxMonitorValues, "a recording row must fit a monitor row");
+  monitor_countdown_ = 0;
+  transport::MonitorRow m;
+  m.seq = monitor_seq_++;
+  m.stamp_ns = now_ns;
+  m.trial_time_s = step_.t_s;
+  const Fault f = fault_.load(std::memory_order_relaxed);
+  m.state = f == Fault::None ? transport::NodeState::Running : transport::NodeState::SafeStop;
+  m.fault = static_cast<std::uint8_t>(f);
+  m.n = static_cast<std::uint16_t>(columns);
+  std::copy(row_.begin(), row_.begin() + static_cast<std::ptrdiff_t>(columns), m.v);
+  monitor_->publish(m);
 }
 
 void NodeRuntime::stop() noexcept {

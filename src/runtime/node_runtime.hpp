@@ -130,6 +130,8 @@ struct NodeSpec {
   SafetySettings safety;
   SendFaults send_faults;    ///< fault injection on the outputs (tests, rehearsals)
   MotionLimits motion_limits;
+  /// A recorded row every this many periods, counted from the start (`output.record_every`).
+  std::uint32_t record_every = 1;
 };
 
 /// Why a node is in its safe state.
@@ -180,12 +182,26 @@ class NodeRuntime {
 
   /// Column names of this node's recording (runtime columns then the law's).
   std::vector<std::string> record_columns() const;
+  /// The same for a node not running here (a viewer of its monitoring stream).
+  static std::vector<std::string> record_columns(const NodeSpec& spec, int dof, const control::NodeLaw& law);
   /// Rows go to `rec` from now on (nullptr: no recording). `lossless` waits for room when
   /// the recorder is behind (csc-sim only: the real-time loop drops and counts instead).
+  /// A row is built every NodeSpec::record_every periods.
   void attach_recorder(Recorder* rec, bool lossless = false) noexcept {
     recorder_ = rec;
     lossless_ = lossless;
   }
+  /// Every `every_ticks`-th period's recording row (the columns of record_columns()) also goes
+  /// to `mon` (nullptr: none), for live views; its publish never blocks, locks or allocates.
+  void attach_monitor(transport::MonitorPublisher* mon, int every_ticks) noexcept {
+    monitor_ = mon;
+    monitor_every_ = every_ticks < 1 ? 1 : every_ticks;
+    monitor_countdown_ = 0;
+  }
+  /// Builds the rows also without a recorder (csc-sim reads them with row()).
+  void keep_rows(bool keep) noexcept { keep_rows_ = keep; }
+  /// The row of the latest tick (record_columns() values), or nullptr when that tick built none.
+  const double* row() const noexcept { return row_built_ ? row_.data() : nullptr; }
 
   /// Trial start at `t0_ns` (node clock): resets delay lines, starts the device.
   void start(std::int64_t t0_ns);
@@ -319,6 +335,8 @@ class NodeRuntime {
   };
   /// Sends `s` through `out`, applying the send faults when `faulty` (see SendFaults).
   void send(Output& out, const transport::Sample& s, bool faulty) noexcept;
+  /// Hands the row just built (`columns` values) to the monitoring stream.
+  void publish_monitor(std::size_t columns, std::int64_t now_ns) noexcept;
   void drain(Input& in, std::int64_t now_ns) noexcept;
   void enter_fault(Fault f, int input) noexcept;
   /// Delay guard, warn only: input `i` is out of the band at `now_ns` with `delay_s`.
@@ -329,6 +347,8 @@ class NodeRuntime {
   /// Largest gap between arrivals of a steady stream: half the peer timeout.
   std::int64_t steady_gap_ns() const noexcept { return spec_.safety.peer_timeout_ns / 2; }
   void reset_inputs(std::int64_t t0_ns);
+  /// Fills row_ (record_columns() order) from this tick's values.
+  std::size_t build_row(std::int64_t period_error_ns, std::int64_t last_compute_ns) noexcept;  ///< columns used
 
   /// Engagement of the command while no fault is active.
   enum class Engage : std::uint8_t {
@@ -339,12 +359,21 @@ class NodeRuntime {
 
   NodeSpec spec_;
   device::Device& device_;
+  const device::DeviceInfo& info_;  ///< fixed once the device is open: read without a virtual call per tick
   control::NodeLaw* law_;  ///< the law in use (the trial's, or a re-designed one owned below)
   std::vector<Input> inputs_;
   std::vector<Output> outputs_;
   Recorder* recorder_ = nullptr;
   bool lossless_ = false;
+  transport::MonitorPublisher* monitor_ = nullptr;
+  int monitor_every_ = 1, monitor_countdown_ = 0;
+  std::uint64_t monitor_seq_ = 0;
+  bool keep_rows_ = false;
+  bool row_built_ = false;
+  std::uint32_t record_phase_ = 0;  ///< periods since the last row, modulo record_every
+  std::array<double, Recorder::kMaxColumns> row_{};
   control::LawStep step_{};
+  transport::Sample scratch_{};  ///< drain's received sample
   device::DeviceState state_{};
   std::atomic<double> status_position_{0.0};  // state_.position[0], published by the loop
   std::int64_t t0_ns_ = 0;

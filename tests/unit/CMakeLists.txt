@@ -35,3 +35,5 @@ if(TARGET test_rt_loop_no_alloc)
 endif()
 # The node process's parts (lifecycle, peer table, commands, coordinator, status) live in csc_node.
 target_link_libraries(test_node_lifecycle PRIVATE csc_node)
+# The dashboard and report.html (a real HTTP client against the server).
+target_link_libraries(test_dashboard PRIVATE csc_dashboard PkgConfig::CPPHTTPLIB)
