@@ -23,9 +23,12 @@ if(CSC_FUZZ)
       "-DCMAKE_C_COMPILER=clang (got ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER}); bench/fuzz does this. "
       "Install clang with: apt-get install clang libclang-rt-dev")
   endif()
-  # UBSan reports abort (a finding), they do not just print.
+  # UBSan reports abort (a finding), they do not just print. libFuzzer's coverage
+  # instrumentation goes only on the code that takes input apart (fuzz/CMakeLists.txt:
+  # CSC_FUZZ_COVERED): the numeric solvers of csc_design and csc_model, where the loader spends
+  # its time solving the designs it loaded, stay without it, and so do the tests.
   set(CSC_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-  add_compile_options(${CSC_SANITIZE} -fsanitize=fuzzer-no-link)
+  add_compile_options(${CSC_SANITIZE})
   add_link_options(${CSC_SANITIZE})
 endif()
 
@@ -37,9 +40,9 @@ endif()
 #   address  AddressSanitizer + UndefinedBehaviorSanitizer (a UBSan finding aborts)
 set(CSC_SANITIZER "" CACHE STRING "Instrument every target: thread (TSan) or address (ASan + UBSan); clang only")
 set_property(CACHE CSC_SANITIZER PROPERTY STRINGS "" thread address)
-# CSC_SANITIZER=address with CSC_FUZZ=ON is one build for both (the same ASan + UBSan flags, the
-# coverage instrumentation costing the tests little): scripts/sanitize's build-asan/ runs the
-# unit tests and the fuzz targets from the same instrumented libraries.
+# CSC_SANITIZER=address with CSC_FUZZ=ON is one build for both (the same ASan + UBSan flags; the
+# coverage instrumentation only on the parsing and receiving libraries): scripts/sanitize's
+# build-asan/ runs the unit tests and the fuzz targets from the same instrumented libraries.
 if(CSC_SANITIZER)
   if(CSC_FUZZ AND NOT CSC_SANITIZER STREQUAL "address")
     message(FATAL_ERROR "CSC_FUZZ=ON means ASan + UBSan: it combines with CSC_SANITIZER=address only")

@@ -1,10 +1,12 @@
 # libFuzzer targets (CSC_FUZZ=ON, clang only; bench/fuzz builds and runs them). Every library
-# of the build is compiled with ASan + UBSan and -fsanitize=fuzzer-no-link (top-level
-# CMakeLists.txt); the targets link libFuzzer's main. Seed corpora: tests/fuzz/corpus/<target>/.
+# of the build is compiled with ASan + UBSan (top-level CMakeLists.txt); the libraries that take
+# input apart (CSC_FUZZ_COVERED below) and the targets also get libFuzzer's coverage
+# instrumentation; the targets link libFuzzer's main. Seed corpora: tests/fuzz/corpus/<target>/.
 function(csc_fuzz_target name)
   add_executable(${name} ${name}.cpp)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(${name} PRIVATE ${CSC_WARNINGS})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer-no-link)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_libraries(${name} PRIVATE ${ARGN})
 endfunction()
@@ -36,3 +38,14 @@ target_include_directories(fuzz_sample_cyclonedds SYSTEM PRIVATE
   $<TARGET_PROPERTY:csc_msgs_cyclonedds,INTERFACE_INCLUDE_DIRECTORIES>)
 # idlc's custom command lives in src/transport/cyclonedds: the backend's build runs it first.
 add_dependencies(fuzz_sample_cyclonedds csc_transport_cyclonedds)
+
+# Coverage guides the fuzzers through the code that parses a trial file, checks text and
+# decodes a sample (the trial's keys are read in config, runtime, control and device; samples
+# in transport and the node's acceptance). csc_design and csc_model (root search, LMIs, pole
+# placement) run on what was parsed: instrumenting them slowed every loader run and every unit
+# test of this build (the same build runs the unit tests under ASan) and added nothing to find.
+set(CSC_FUZZ_COVERED csc_config csc_runtime csc_control csc_device csc_transport csc_transport_fastdds
+  csc_transport_cyclonedds csc_fuzz_node)
+foreach(t IN LISTS CSC_FUZZ_COVERED)
+  target_compile_options(${t} PRIVATE -fsanitize=fuzzer-no-link)
+endforeach()

@@ -14,6 +14,12 @@ endif()
 # In-process loads find the in-tree driver plugins here (a test executable does not sit where a
 # node does, next to ../lib/csc_teleop/devices); spawned nodes find them next to themselves.
 set(_unit_env "CSC_DEVICE_PLUGIN_PATH=${CSC_DEVICE_PLUGIN_DIR}")
+# Instrumented code runs 2-20 times slower (tests/support/time_scale.hpp scales the tests' own
+# wall-clock bounds by the same factor); ctest's per-test limit follows.
+set(_unit_timeout 120)
+if(CSC_SANITIZER)
+  set(_unit_timeout 900)
+endif()
 foreach(src ${_unit_tests})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
@@ -21,9 +27,9 @@ foreach(src ${_unit_tests})
   csc_test_pch(${name})
   if(name MATCHES "^test_(dds|rt)_")
     # One label each: gtest_discover_tests mangles list-valued properties.
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS serial RUN_SERIAL TRUE TIMEOUT 120 ENVIRONMENT "${_unit_env}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS serial RUN_SERIAL TRUE TIMEOUT ${_unit_timeout} ENVIRONMENT "${_unit_env}")
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit TIMEOUT 120 ENVIRONMENT "${_unit_env}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit TIMEOUT ${_unit_timeout} ENVIRONMENT "${_unit_env}")
   endif()
 endforeach()
 # The plugin tests load the in-tree driver plugins and spawn nodes.

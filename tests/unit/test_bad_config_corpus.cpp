@@ -19,6 +19,7 @@
 #include "runtime/trial.hpp"
 #include "support/process.hpp"
 #include "support/reference.hpp"
+#include "support/time_scale.hpp"
 
 using namespace csc;
 using namespace std::chrono_literals;
@@ -103,7 +104,7 @@ void expect_tool_refuses(const std::string& tool, const std::string& file, const
   EXPECT_EQ(t.r.exit_code, 2);
   EXPECT_GE(t.shm_entries, 0) << "the wrapper did not report /dev/shm";
   EXPECT_EQ(t.shm_entries, 0) << "the tool created files in /dev/shm";
-  EXPECT_LT(t.wall_s, 5.0) << "a refusal must come before anything starts";
+  EXPECT_LT(t.wall_s, 5.0 * test::time_scale()) << "a refusal must come before anything starts";
   EXPECT_NE(o.find(x.line > 0 ? file + ":" + std::to_string(x.line) + ":" : file + ": "), std::string::npos);
   if (!x.key.empty()) EXPECT_NE(o.find("key '" + x.key + "'"), std::string::npos);
   else EXPECT_EQ(o.find("key '"), std::string::npos);
@@ -162,7 +163,7 @@ TEST_P(BadConfigCorpus, LoaderNamesFileLineKeyAndProblem) {
   } catch (const std::exception& e) {
     ADD_FAILURE() << file << ": refused, but not with a ConfigError: " << e.what();
   }
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0 * test::time_scale());
 }
 
 TEST_P(BadConfigCorpus, ToolsExitWithCode2AndStartNothing) {
@@ -241,7 +242,8 @@ TEST(BadConfigCorpusHuge, RefusedQuicklyWithTheLimitInTheMessage) {
     }
     // Size: checked before reading (well under 1 s). Count: the parser stops at the limit
     // (0.5 s idle, 3.5 s measured under a loaded 2-core ctest -j2), not at the end of the file.
-    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), line == 0 ? 1.0 : 10.0);
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+              (line == 0 ? 1.0 : 10.0) * test::time_scale());
   }
   // A 0.5 MB quoted trial id is refused, and the message quotes only its start.
   {
