@@ -28,3 +28,12 @@ add_subdirectory(unit)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/integration/CMakeLists.txt)
   add_subdirectory(integration)
 endif()
+
+# The docs check: every relative link of README.md and docs/*.md resolves; every ```sh block of
+# them runs against this build tree (or, marked `<!-- not run: reason -->`, is verified against the
+# binaries' --help and the trial loader). It runs in a network namespace of its own holding only
+# lo (root; 77 = skipped, loudly, without it). See tests/docs/check_docs.py.
+add_test(NAME docs.check
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_docs.py --build ${PROJECT_BINARY_DIR}
+          --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.check PROPERTIES LABELS docs RUN_SERIAL TRUE TIMEOUT 300 SKIP_RETURN_CODE 77)
