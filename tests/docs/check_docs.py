@@ -237,7 +237,7 @@ class Tools:
 
 
 def is_placeholder(word):
-    return bool(PLACEHOLDER.match(word))
+    return bool(PLACEHOLDER.match(word) or PLACEHOLDER.match(os.path.basename(word)))
 
 
 def verify_command(words, where, ctx, rep):
@@ -333,6 +333,9 @@ def verify_command(words, where, ctx, rep):
         for trial, overrides in trials:
             if is_placeholder(trial):
                 continue
+            if any("$" in o for o in overrides):  # a shell variable set earlier in the block
+                rep.counts["placeholders"] += 1
+                overrides = [o for o in overrides if "$" not in o]
             key = (trial, tuple(overrides))
             if key in ctx["loaded"]:
                 continue
