@@ -3,7 +3,8 @@
 (function () {
   'use strict';
   const $ = (id) => document.getElementById(id);
-  const view = {trial: null, plots: null, paused: false, dirty: false, states: {}, status: {}, events: 0};
+  const view = {trial: null, plots: null, paused: false, dirty: false, states: {}, status: {}, events: 0, draws: 0,
+    drawMs: 0};
   window.cscDashboard = view;  // read by the browser tests
 
   function cell(tr, text, cls) {
@@ -23,7 +24,7 @@
       const d = view.plots.latest(node.name, c), a = view.plots.latest(node.name, input + '_latency_ms');
       parts.push(input + ' ' + fixed(d && d[1], 2) + ' / ' + fixed(a && a[1], 3));
     }
-    return parts.join(', ');
+    return parts.join('\n');  // a line per link (td.links keeps line breaks)
   }
 
   function renderTable() {
@@ -34,28 +35,37 @@
       const tr = document.createElement('tr');
       tr.setAttribute('data-node', n.name);
       cell(tr, n.name, 'name');
-      cell(tr, n.role, 'name');
-      cell(tr, n.host || '', 'name');
+      cell(tr, n.role, 'role');
+      cell(tr, n.host || '', 'host');
       const st = view.states[n.name] || 'not seen';
       const badge = document.createElement('span');
       badge.className = 'state ' + st;
       badge.textContent = st;
-      cell(tr, '').appendChild(badge);
-      cell(tr, fixed(s.trial_time_s, 2));
-      cell(tr, fixed(s.rate_hz, 1));
-      cell(tr, s.overruns === undefined ? '–' : String(s.overruns));
-      cell(tr, fixed(view.plots.quantile(n.name, 'period_error_us', 0.99), 1));
-      cell(tr, linkText(n), 'name');
+      cell(tr, '', 'st').appendChild(badge);
+      cell(tr, fixed(s.trial_time_s, 2), 'time');
+      cell(tr, fixed(s.rate_hz, 1), 'rate');
+      cell(tr, s.overruns === undefined ? '–' : String(s.overruns), 'overruns');
+      cell(tr, fixed(view.plots.quantile(n.name, 'period_error_us', 0.99), 1), 'p99');
+      cell(tr, linkText(n), 'links');
       cell(tr, s.message || '', 'msg');
       body.appendChild(tr);
     }
   }
 
-  function frame() {
-    if (view.dirty && !view.paused) {
+  // At most one redraw per animation frame and per event, and never more than half of the
+  // browser's time: a redraw costs per point drawn, and a k x l trial on a busy machine would
+  // otherwise leave the page no time to read its events (it would fall ever further behind).
+  // view.drawMs: the last redraw's cost; view.draws: redraws so far.
+  let nextDraw = 0;
+  function frame(now) {
+    if (view.dirty && !view.paused && now >= nextDraw) {
+      const t0 = performance.now();
       view.plots.redraw();
       renderTable();
       view.dirty = false;
+      view.drawMs = performance.now() - t0;
+      ++view.draws;
+      nextDraw = t0 + 2 * view.drawMs;
     }
     requestAnimationFrame(frame);
   }
@@ -88,7 +98,8 @@
     $('title').textContent = 'csc-teleop — ' + (t.id || 'trial');
     $('meta').textContent = [t.architecture, t.fingerprint && 'fingerprint ' + t.fingerprint, t.path].filter(Boolean).join(' · ');
     $('window').value = view.trial.window_s;
-    view.plots = new CscPlots.TrialPlots($('panels'), view.trial.nodes, {windowS: view.trial.window_s});
+    view.plots = new CscPlots.TrialPlots($('panels'), view.trial.nodes, {windowS: view.trial.window_s,
+      onShow: () => { view.dirty = true; }});
     renderTable();
     connect();
     requestAnimationFrame(frame);

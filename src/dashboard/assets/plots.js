@@ -45,14 +45,69 @@
     }
   }
 
-  // Panels for `nodes` ([{name, columns}]) in `container`; windowS > 0 scrolls.
+  // Line styles within one node's colour: a node's lines in a panel differ by dash pattern.
+  const DASHES = [[], [6, 3], [2, 2], [10, 3, 2, 3], [1, 3], [12, 5], [4, 2, 1, 2], [8, 2, 2, 2, 2, 2], [3, 5], [14, 2]];
+
+  // A legend entry's sample of its line (colour and dash), as an inline SVG.
+  function swatch(colour, dash, width) {
+    const ns = 'http://www.w3.org/2000/svg';
+    const svg = document.createElementNS(ns, 'svg');
+    svg.setAttribute('width', '26');
+    svg.setAttribute('height', '8');
+    const line = document.createElementNS(ns, 'line');
+    for (const [k, v] of [['x1', 1], ['y1', 4], ['x2', 25], ['y2', 4], ['stroke', colour], ['stroke-width', width + 0.6]])
+      line.setAttribute(k, String(v));
+    if (dash.length) line.setAttribute('stroke-dasharray', dash.join(' '));
+    svg.appendChild(line);
+    return svg;
+  }
+
+  // The legend of `chart` below its plot, in the page's flow: however many lines a panel has
+  // (a k x l trial: a dozen or more), every entry shows and the plot keeps its size. Clicking an
+  // entry hides or shows its line.
+  function htmlLegend(box, chart) {
+    const legend = document.createElement('div');
+    legend.className = 'legend';
+    chart.data.datasets.forEach((d, i) => {
+      const item = document.createElement('span');
+      item.className = 'legend-item';
+      item.setAttribute('data-line', d.label);
+      item.title = 'click: hide or show this line';
+      item.appendChild(swatch(d.borderColor, d.borderDash, d.borderWidth));
+      item.appendChild(document.createTextNode(d.label));  // text, never markup: names come from the trial
+      item.onclick = () => {
+        const shown = !chart.isDatasetVisible(i);
+        chart.setDatasetVisibility(i, shown);
+        item.classList.toggle('hidden', !shown);
+        chart.update('none');
+      };
+      legend.appendChild(item);
+    });
+    box.appendChild(legend);
+    return legend;
+  }
+
+  // Panels for `nodes` ([{name, columns}]) in `container`; windowS > 0 scrolls. Each node has a
+  // colour of its own in every panel (in the trial's order), its lines within a panel a dash
+  // pattern each; the legend under each plot names every line ("node:column").
   class TrialPlots {
     constructor(container, nodes, options) {
       this.options = Object.assign({windowS: 0, height: 220}, options || {});
       this.nodes = new Map(nodes.map((n) => [n.name, new NodeRows(n.columns)]));
       this.charts = [];
-      let colour = 0;
-      const colourOf = new Map();
+      const colourOf = new Map(nodes.map((n, i) => [n.name, COLOURS[i % COLOURS.length]]));
+      // A live page redraws only the panels on the screen (a k x l trial has more lines than a
+      // screen shows, and each redraw costs the browser per point); a panel scrolled into view
+      // is redrawn by the next redraw() (options.onShow() tells the page to make one).
+      this.observer = this.options.windowS > 0 && typeof IntersectionObserver === 'function' ?
+        new IntersectionObserver((entries) => {
+          let shown = false;
+          for (const e of entries) {
+            shown = shown || (e.isIntersecting && !e.target.chart.onScreen);
+            e.target.chart.onScreen = e.isIntersecting;
+          }
+          if (shown && this.options.onShow) this.options.onShow();
+        }) : null;
       for (const p of PANELS) {
         const lines = [];
         for (const n of nodes)
@@ -61,16 +116,24 @@
         if (!lines.length) continue;
         const box = document.createElement('div');
         box.className = 'panel';
-        box.style.height = this.options.height + 'px';
+        const plot = document.createElement('div');
+        plot.className = 'plot';
+        plot.style.position = 'relative';
+        plot.style.height = this.options.height + 'px';
         const canvas = document.createElement('canvas');
         canvas.setAttribute('data-panel', p.title);
-        box.appendChild(canvas);
+        plot.appendChild(canvas);
+        box.appendChild(plot);
         container.appendChild(box);
+        const perNode = new Map();
         const datasets = lines.map((l) => {
-          const key = l.node + ':' + l.column;
-          if (!colourOf.has(key)) colourOf.set(key, COLOURS[colour++ % COLOURS.length]);
-          return {label: key, data: [], borderColor: colourOf.get(key), backgroundColor: colourOf.get(key),
-            borderWidth: 1.2, pointRadius: 0, spanGaps: false, node: l.node, column: l.column};
+          const k = perNode.get(l.node) || 0;
+          perNode.set(l.node, k + 1);
+          // Past the dash patterns, a node's further lines are drawn thicker (still apart).
+          const width = 1.2 + Math.floor(k / DASHES.length);
+          return {label: l.node + ':' + l.column, data: [], borderColor: colourOf.get(l.node),
+            backgroundColor: colourOf.get(l.node), borderDash: DASHES[k % DASHES.length], borderWidth: width,
+            pointRadius: 0, spanGaps: false, node: l.node, column: l.column};
         });
         const chart = new Chart(canvas.getContext('2d'), {
           type: 'line',
@@ -79,12 +142,18 @@
             animation: false, parsing: false, normalized: true, maintainAspectRatio: false, responsive: true,
             interaction: {mode: 'nearest', axis: 'x', intersect: false},
             plugins: {title: {display: true, text: p.title + (p.unit ? '  [' + p.unit + ']' : '')},
-              legend: {position: 'right', labels: {boxWidth: 12, font: {size: 10}}},
+              legend: {display: false},
               tooltip: {enabled: true}},
             scales: {x: {type: 'linear', title: {display: true, text: 'trial time [s]'}}, y: {type: 'linear'}},
           },
         });
         chart.panel = p.title;
+        chart.legendElement = htmlLegend(box, chart);
+        chart.onScreen = true;
+        if (this.observer) {
+          box.chart = chart;
+          this.observer.observe(box);
+        }
         this.charts.push(chart);
       }
     }
@@ -93,22 +162,24 @@
       const n = this.nodes.get(node);
       if (n) n.append(rows, this.options.windowS);
     }
-    // Redraws every panel from the rows held (paused pages simply do not call it).
+    // Redraws every panel on the screen from the rows held (paused pages simply do not call it).
     redraw() {
-      for (const chart of this.charts) {
-        let xmax = -Infinity;
-        for (const d of chart.data.datasets) {
-          const n = this.nodes.get(d.node);
-          const i = n.index.get(d.column);
-          d.data = n.rows.map((r) => ({x: r[0], y: r[i] === null ? NaN : r[i]}));
-          if (n.rows.length) xmax = Math.max(xmax, n.rows[n.rows.length - 1][0]);
-        }
-        if (this.options.windowS > 0 && xmax > -Infinity) {
-          chart.options.scales.x.min = Math.max(0, xmax - this.options.windowS);
-          chart.options.scales.x.max = Math.max(xmax, this.options.windowS);
-        }
-        chart.update('none');
+      for (const chart of this.charts)
+        if (chart.onScreen) this.redrawChart(chart);
+    }
+    redrawChart(chart) {
+      let xmax = -Infinity;
+      for (const d of chart.data.datasets) {
+        const n = this.nodes.get(d.node);
+        const i = n.index.get(d.column);
+        d.data = n.rows.map((r) => ({x: r[0], y: r[i] === null ? NaN : r[i]}));
+        if (n.rows.length) xmax = Math.max(xmax, n.rows[n.rows.length - 1][0]);
       }
+      if (this.options.windowS > 0 && xmax > -Infinity) {
+        chart.options.scales.x.min = Math.max(0, xmax - this.options.windowS);
+        chart.options.scales.x.max = Math.max(xmax, this.options.windowS);
+      }
+      chart.update('none');
     }
     // The points a panel's line holds now: [[t, value], ...] (what is drawn; for tests).
     points(node, column) {
