@@ -81,3 +81,12 @@ add_test(NAME browser.dashboard_and_report
   COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/browser/test_dashboard.py --bin $<TARGET_FILE_DIR:csc-launch>
           --config ${PROJECT_SOURCE_DIR}/config --out ${PROJECT_BINARY_DIR}/test-output/browser)
 set_tests_properties(browser.dashboard_and_report PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 600)
+# The dashboard on a k x l trial (Ch 11, 2 x 2: six nodes, every one drawn as its recording holds)
+# and on a trial across two hosts (two network namespaces joined by a veth pair, one csc-launch
+# --host per namespace, the page on host a showing host b's slave). Each well under 2 minutes.
+foreach(_b kxl multihost)
+  add_test(NAME browser.dashboard_${_b}
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/browser/test_dashboard_${_b}.py --bin $<TARGET_FILE_DIR:csc-launch>
+            --config ${PROJECT_SOURCE_DIR}/config --out ${PROJECT_BINARY_DIR}/test-output/browser)
+  set_tests_properties(browser.dashboard_${_b} PROPERTIES LABELS integration RUN_SERIAL TRUE TIMEOUT 300)
+endforeach()
