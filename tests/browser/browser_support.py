@@ -68,11 +68,22 @@ def interfaces():
     return sorted(os.listdir("/sys/class/net"))
 
 
-def read_csv(path):
+def read_csv(path, columns=None):
+    """A recording's column names and rows (floats; "" and nan as NaN); with `columns`, only
+    those are converted (the others stay None: a slave's 60 s at 1 kHz reads in a second)."""
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
     cols = rows[0]
-    data = [[float(v) if v not in ("", "nan") else math.nan for v in r] for r in rows[1:] if len(r) == len(cols)]
+    keep = range(len(cols)) if columns is None else sorted({0} | {cols.index(c) for c in columns})
+    num = lambda v: float(v) if v not in ("", "nan") else math.nan  # noqa: E731
+    data = []
+    for r in rows[1:]:
+        if len(r) != len(cols):
+            continue
+        out = [None] * len(cols)
+        for k in keep:
+            out[k] = num(r[k])
+        data.append(out)
     return cols, data
 
 
@@ -231,11 +242,18 @@ class Page:
     def points(self, node, column):
         return self.js("window.cscDashboard.plots.points('%s', '%s')" % (node, column))
 
+    def all_points(self, wanted):
+        """{node: {column: points}} for `wanted` ({node: [columns]}), read in one call."""
+        return self.driver.execute_script(
+            "const p = window.cscDashboard.plots, w = arguments[0];"
+            "return Object.fromEntries(Object.entries(w).map(([n, cs]) => [n, Object.fromEntries("
+            "cs.map((c) => [c, p.points(n, c)]))]));", wanted)
+
 
 def check_drawn_matches_recording(tc, drawn, csv_path, what):
     """What the page drew (`drawn`: {column: [[t, value], ...]}) equals the node's recording at
     the same trial times, to the recording's printed precision (at least 9 significant digits)."""
-    cols, rows = read_csv(csv_path)
+    cols, rows = read_csv(csv_path, list(drawn))
     times = [r[0] for r in rows]
     for c, points in drawn.items():
         tc.assertIsNotNone(points, "%s: the page has no line for %s" % (what, c))

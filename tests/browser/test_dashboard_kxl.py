@@ -77,7 +77,7 @@ class MultilateralDashboard(unittest.TestCase):
                 self.assertIsNotNone(first[n], n)
                 self.assertGreater(second[n][0], first[n][0] + 0.5, "%s: the page's newest row did not advance in 1 s" % n)
             step("lines advance")
-            drawn = {n: {c: page.points(n, c) for c in COMPARED[role(n)]} for n in NODES}
+            drawn = page.all_points({n: list(COMPARED[role(n)]) for n in NODES})
             self.check_panels()
             self.assertEqual(console_errors(self.driver), [])
             page.shot("dashboard_kxl_engaged")

@@ -126,8 +126,7 @@ class MultiHostDashboard(unittest.TestCase):
                 second = page.points("slave", "x_s1")[-1]
                 self.assertGreater(second[0], first[0] + 0.5, "the slave's drawn line did not advance in 1 s")
                 self.assertGreater(float(page.cell("slave", "time")), t0, "the slave's trial time did not advance")
-                drawn = {"slave": {c: page.points("slave", c) for c in ("x_s1", "s_s", "F_e", "u_s")},
-                         "master": {c: page.points("master", c) for c in ("x_m1", "s_m", "F_r", "u_m")}}
+                drawn = page.all_points({"slave": ["x_s1", "s_s", "F_e", "u_s"], "master": ["x_m1", "s_m", "F_r", "u_m"]})
                 self.assertEqual(console_errors(self.driver), [])
                 page.shot("dashboard_multihost_engaged")
                 self.assertGreater(rx_packets(ns_b, ns_b) - rx_b0, 1000, "the master's samples did not cross the veth")
