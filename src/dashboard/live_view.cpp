@@ -134,6 +134,7 @@ nlohmann::json LiveView::delta(Cursor& cursor, std::size_t max_rows) const {
                                       newest ? newest->values : kNone);
     const bool finished = state == "done" || state == "failed";
     if (newest && !finished && now - n.row_arrival_ns > kSilentAfterNs) state = "silent";
+    if (!newest && n.have_status && !finished && now - n.status_arrival_ns > kStatusSilentAfterNs) state = "silent";
     nlohmann::json node = {
         {"rows", std::move(rows)},
         {"state", std::move(state)},

@@ -47,6 +47,10 @@ class LiveView {
 
   /// A node whose rows stopped arriving this long ago shows as "silent" (killed, cut off).
   static constexpr std::int64_t kSilentAfterNs = 500'000'000;
+  /// A node known only from its status (no monitoring rows reach this machine, e.g. another
+  /// host's node whose stream is lost) shows as "silent" when its status (10 a second) stopped
+  /// this long ago.
+  static constexpr std::int64_t kStatusSilentAfterNs = 1'500'000'000;
 
   /// Rows and statuses dropped for another fingerprint, or for an unknown node / bad width.
   std::uint64_t rejected() const;

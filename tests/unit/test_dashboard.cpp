@@ -123,6 +123,25 @@ TEST(LiveView, ShowsTheLoopsStateFromItsNewestRow) {
   EXPECT_EQ(v.delta(c)["nodes"]["operator"]["state"], "silent");
 }
 
+// A node seen only through its status (another host's, its rows lost): its status state, and
+// silent once the status stops too; a finished node stays finished.
+TEST(LiveView, ANodeKnownFromItsStatusOnlyGoesSilentWhenTheStatusStops) {
+  LiveView v = two_nodes();
+  LiveView::Cursor c;
+  csc::transport::NodeStatus s;
+  s.node = "master";
+  s.fingerprint = kFp;
+  s.state = csc::transport::NodeState::Running;
+  const auto now = csc::runtime::monotonic_ns();
+  v.on_status(s, now);
+  EXPECT_EQ(v.delta(c)["nodes"]["master"]["state"], "running");
+  v.on_status(s, now - 2 * LiveView::kStatusSilentAfterNs);
+  EXPECT_EQ(v.delta(c)["nodes"]["master"]["state"], "silent");
+  s.state = csc::transport::NodeState::Done;
+  v.on_status(s, now - 2 * LiveView::kStatusSilentAfterNs);
+  EXPECT_EQ(v.delta(c)["nodes"]["master"]["state"], "done");
+}
+
 // ----- the server over real HTTP ------------------------------------------------------------
 
 struct Served {
