@@ -14,7 +14,7 @@ endfunction()
 # A node's receive path without the design libraries (the sample targets run NodeRuntime only:
 # the same sources csc_runtime compiles, so that they build and run without the whole tree).
 add_library(csc_fuzz_node STATIC ${PROJECT_SOURCE_DIR}/src/runtime/node_runtime.cpp
-  ${PROJECT_SOURCE_DIR}/src/runtime/recorder.cpp)
+  ${PROJECT_SOURCE_DIR}/src/runtime/recorder.cpp ${PROJECT_SOURCE_DIR}/src/runtime/shortest_text.cpp)
 target_include_directories(csc_fuzz_node PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(csc_fuzz_node PUBLIC csc_transport csc_config Threads::Threads)
 
