@@ -105,6 +105,15 @@ set(CSC_SRC_INCLUDE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
 add_subdirectory(idl)
 add_subdirectory(src)
 add_subdirectory(nodes)
+# Instrumented builds compile at -O1 (scripts/sanitize), except the numeric libraries: Eigen
+# at -O1 leaves its block and evaluator layers uninlined, and under ASan a 3x1 design took
+# 40 times its g++ -O2 time (csc-design config/ch10_3x1.yaml: 22 s against 0.54 s), which
+# the trial loader pays in every test that loads a file.
+if(CSC_SANITIZER OR CSC_FUZZ)
+  foreach(t csc_model csc_design csc_control)
+    target_compile_options(${t} PRIVATE -O2)
+  endforeach()
+endif()
 
 include(cmake/install.cmake)
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "runtime/child_process.hpp"
+#include "support/time_scale.hpp"
 
 namespace csc::test {
 
@@ -93,12 +94,13 @@ inline int wait_or_kill(pid_t pid, std::chrono::milliseconds timeout) {
   return -1;
 }
 
-/// Runs argv[0] with arguments, output captured, killed after `timeout`.
+/// Runs argv[0] with arguments, output captured, killed after `timeout` (times time_scale():
+/// an instrumented tool runs several times slower; the limit says "it hangs", not how fast).
 inline ProcessResult run(const std::vector<std::string>& argv, std::chrono::seconds timeout,
                          const std::string& output_file) {
   ProcessResult r;
   const pid_t pid = spawn_tagged(argv, output_file);
-  r.exit_code = wait_or_kill(pid, timeout);
+  r.exit_code = wait_or_kill(pid, scaled(timeout));
   r.timed_out = r.exit_code == -1;
   std::ifstream in(output_file);
   r.output.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());

@@ -5,6 +5,8 @@
 // sanitizer runs. The normal build's factor is 1: its bounds are unchanged.
 #pragma once
 
+#include <chrono>
+
 namespace csc::test {
 
 #if defined(__has_feature)
@@ -31,6 +33,12 @@ constexpr double time_scale() noexcept {
 #else
   return 1.0;
 #endif
+}
+
+/// A tool's or a test's time limit, scaled by time_scale().
+template <typename Rep, typename Period>
+constexpr std::chrono::seconds scaled(std::chrono::duration<Rep, Period> limit) noexcept {
+  return std::chrono::ceil<std::chrono::seconds>(std::chrono::duration<double, Period>(limit) * time_scale());
 }
 
 }  // namespace csc::test

@@ -260,7 +260,9 @@ TEST(ScFuzzyNdobObserver, OneStepIsTheExactSolutionAndAConstantDisturbanceIsFoun
   control::Ndob o(lam);
   double x2 = 0.4;
   o.reset(x2, 0.0);
-  EXPECT_DOUBLE_EQ(o.estimate(x2), 0.0);
+  // The estimate is a difference of terms of size |λ x2| = 20: zero to their rounding (clang
+  // and g++ round the expression differently by an ulp of 20, ~4e-15).
+  EXPECT_NEAR(o.estimate(x2), 0.0, 1e-13);
   double t = 0;
   for (int k = 0; k < 400; ++k) {
     const double u = std::sin(3 * t);
