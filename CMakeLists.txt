@@ -23,10 +23,45 @@ if(CSC_FUZZ)
       "-DCMAKE_C_COMPILER=clang (got ${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER}); bench/fuzz does this. "
       "Install clang with: apt-get install clang libclang-rt-dev")
   endif()
-  # UBSan reports abort (a finding), they do not just print.
+  # UBSan reports abort (a finding), they do not just print. libFuzzer's coverage
+  # instrumentation goes only on the code that takes input apart (fuzz/CMakeLists.txt:
+  # CSC_FUZZ_COVERED): the numeric solvers of csc_design and csc_model, where the loader spends
+  # its time solving the designs it loaded, stay without it, and so do the tests.
   set(CSC_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-  add_compile_options(${CSC_SANITIZE} -fsanitize=fuzzer-no-link)
+  add_compile_options(${CSC_SANITIZE})
   add_link_options(${CSC_SANITIZE})
+endif()
+
+# Sanitizer builds (scripts/sanitize configures build-tsan/ and build-asan/): clang, every
+# target of the tree instrumented — the libraries, the node executables the integration tests
+# spawn, the driver plugins, the tests. The vendor libraries (Fast DDS, Cyclone DDS, yaml-cpp,
+# spdlog, ...) come from Debian uninstrumented; tests/sanitizers/*.supp say what that implies.
+#   thread   ThreadSanitizer
+#   address  AddressSanitizer + UndefinedBehaviorSanitizer (a UBSan finding aborts)
+set(CSC_SANITIZER "" CACHE STRING "Instrument every target: thread (TSan) or address (ASan + UBSan); clang only")
+set_property(CACHE CSC_SANITIZER PROPERTY STRINGS "" thread address)
+# CSC_SANITIZER=address with CSC_FUZZ=ON is one build for both (the same ASan + UBSan flags; the
+# coverage instrumentation only on the parsing and receiving libraries): scripts/sanitize's
+# build-asan/ runs the unit tests and the fuzz targets from the same instrumented libraries.
+if(CSC_SANITIZER)
+  if(CSC_FUZZ AND NOT CSC_SANITIZER STREQUAL "address")
+    message(FATAL_ERROR "CSC_FUZZ=ON means ASan + UBSan: it combines with CSC_SANITIZER=address only")
+  endif()
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CSC_SANITIZER=${CSC_SANITIZER} is set up for clang (configure with -DCMAKE_CXX_COMPILER=clang++ "
+      "-DCMAKE_C_COMPILER=clang; scripts/sanitize does this), got ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  if(CSC_SANITIZER STREQUAL "thread")
+    set(CSC_SANITIZE -fsanitize=thread)
+  elseif(CSC_SANITIZER STREQUAL "address")
+    set(CSC_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  else()
+    message(FATAL_ERROR "CSC_SANITIZER='${CSC_SANITIZER}': expected thread or address")
+  endif()
+  if(NOT CSC_FUZZ)  # CSC_FUZZ added these already
+    add_compile_options(${CSC_SANITIZE} -fno-omit-frame-pointer)
+    add_link_options(${CSC_SANITIZE})
+  endif()
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -70,6 +105,15 @@ set(CSC_SRC_INCLUDE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
 add_subdirectory(idl)
 add_subdirectory(src)
 add_subdirectory(nodes)
+# Instrumented builds compile at -O1 (scripts/sanitize), except the numeric libraries: Eigen
+# at -O1 leaves its block and evaluator layers uninlined, and under ASan a 3x1 design took
+# 40 times its g++ -O2 time (csc-design config/ch10_3x1.yaml: 22 s against 0.54 s), which
+# the trial loader pays in every test that loads a file.
+if(CSC_SANITIZER OR CSC_FUZZ)
+  foreach(t csc_model csc_design csc_control)
+    target_compile_options(${t} PRIVATE -O2)
+  endforeach()
+endif()
 
 include(cmake/install.cmake)
 

@@ -29,7 +29,7 @@ std::string reengaged_message(const NodeRuntime& rt, const Trial& trial) {
   char b[256];
   std::snprintf(b, sizeof b, "re-engaged: '%s' from %s is back (restarts seen: %llu); command ramped in over %.0f ms",
                 in.name.c_str(), in.peer.c_str(),
-                static_cast<unsigned long long>(rt.input_counters(i < 0 ? 0 : i).delay.restarts),
+                static_cast<unsigned long long>(rt.reengaged_restarts()),
                 msec(trial.safety.reengage_ramp_ns));
   return b + engagement_counts(rt);
 }

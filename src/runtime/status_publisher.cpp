@@ -82,7 +82,7 @@ void StatusPublisher::fill(transport::NodeStatus& st) const {
   st.ticks = rt_.ticks();
   st.overruns = overruns_.load(std::memory_order_relaxed);
   st.rate_hz = st.trial_time_s > 0.5 ? static_cast<double>(st.ticks) / st.trial_time_s : 0.0;
-  st.position.assign(1, rt_.device_state().position[0]);
+  st.position.assign(1, rt_.status_position());
   std::int64_t lat = 0;
   for (std::size_t i = 0; i < node_.spec.inputs.size(); ++i)
     lat = std::max(lat, rt_.latency(static_cast<int>(i)).quantile_ns(0.5));
