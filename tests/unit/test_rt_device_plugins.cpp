@@ -32,6 +32,7 @@
 #include "support/device_yaml.hpp"
 #include "support/process.hpp"
 #include "support/reference.hpp"
+#include "support/time_scale.hpp"
 
 using namespace csc;
 using namespace csc::device;
@@ -579,7 +580,8 @@ TEST(VendorDrivers, TheTouchRunsOnOpenHapticsSchedulerInTheDocumentedOrder) {
   // for a period (a missed tick shows as a jump, never as a repeat).
   const std::uint64_t span = tick.index - first.index;
   EXPECT_GE(span, 299u);
-  EXPECT_LE(span, 330u) << "ticks missed only to VM stalls of the test thread (seen: 20 ms)";
+  EXPECT_LE(span, 300u + static_cast<std::uint64_t>(30 * test::time_scale()))
+      << "ticks missed only to VM stalls of the test thread (seen: 20 ms; longer when instrumented)";
   const double mean_period_ms = static_cast<double>(tick.t_ns - first.t_ns) / static_cast<double>(span) / 1e6;
   std::printf("touch servo clock: 300 ticks over %llu callbacks, mean period %.4f ms\n",
               static_cast<unsigned long long>(span), mean_period_ms);
